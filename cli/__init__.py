@@ -1,0 +1,1 @@
+"""Command-line interface: thin typer verbs that call one library function each."""

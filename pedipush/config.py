@@ -1,0 +1,250 @@
+"""Pydantic models for every YAML file, layered loading and one-line error messages."""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal, TypeVar
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from hal.types import JOINT_NAMES
+from pedipush.scene import Scene
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
+SCENES_DIR = CONFIG_DIR / "scenes"
+DEFAULT_SCENE = SCENES_DIR / "default.yaml"
+ROBOT_CONSTANTS = CONFIG_DIR / "robot" / "spot.yaml"
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --------------------------------------------------------------------------- robot constants
+class LegTriple(Strict):
+    """One value per joint kind of a leg (hip x, hip y, knee)."""
+
+    hx: float
+    hy: float
+    kn: float
+
+    def per_joint(self) -> list[float]:
+        """The triple repeated for the four legs, in Spot joint order."""
+        return [self.hx, self.hy, self.kn] * 4
+
+
+class JointRange(Strict):
+    lower: float
+    upper: float
+
+    @model_validator(mode="after")
+    def _ordered(self) -> JointRange:
+        if self.lower >= self.upper:
+            raise ValueError(f"lower ({self.lower}) must be below upper ({self.upper})")
+        return self
+
+
+class JointLimits(Strict):
+    hx: JointRange
+    hy: JointRange
+    kn: JointRange
+
+
+class RobotConfig(Strict):
+    """Spot's constants (configs/robot/spot.yaml)."""
+
+    joint_names: tuple[str, ...]
+    standing_pose: LegTriple
+    kp: LegTriple
+    kd: LegTriple
+    joint_limits: JointLimits
+    torque_limits: dict[Literal["hx", "hy"], PositiveFloat]
+    knee_torque_table: list[tuple[float, PositiveFloat]] = Field(min_length=2)
+    mass_kg: PositiveFloat
+    body_height_m: PositiveFloat
+    watchdog_s: PositiveFloat = 0.25
+
+    @model_validator(mode="after")
+    def _check(self) -> RobotConfig:
+        if tuple(self.joint_names) != JOINT_NAMES:
+            raise ValueError(f"joint_names must be Spot's order {list(JOINT_NAMES)}")
+        angles = [a for a, _ in self.knee_torque_table]
+        if angles != sorted(angles):
+            raise ValueError("knee_torque_table angles must increase")
+        return self
+
+
+# --------------------------------------------------------------------------- runtime / backends
+class RuntimeMode(str, enum.Enum):
+    LOCKSTEP = "lockstep"
+    REALTIME = "realtime"
+
+
+class Rates(Strict):
+    control: Annotated[float, Field(gt=0, le=1000)] = 50.0
+    executor: Annotated[float, Field(gt=0, le=1000)] = 20.0
+    perception: Annotated[float, Field(gt=0, le=60)] = 10.0
+    joint_stream: Annotated[float, Field(gt=0, le=1000)] = 333.0
+
+
+class RuntimeConfig(Strict):
+    mode: RuntimeMode = RuntimeMode.LOCKSTEP
+    rates_hz: Rates = Rates()
+
+
+class SimConfig(Strict):
+    """MuJoCo backend settings."""
+
+    timestep_s: Annotated[float, Field(gt=0, le=0.01)] = 0.002
+    scene: Path = DEFAULT_SCENE
+    seed: int | None = None  # None: the scene's own seed
+    trial: Annotated[int, Field(ge=0)] = 0
+    realtime: bool = False
+    joint_torque_noise_nm: Annotated[float, Field(ge=0)] = 0.2
+    encoder_noise_rad: Annotated[float, Field(ge=0)] = 1e-4
+    camera_rate_hz: Annotated[float, Field(gt=0, le=60)] = 10.0
+
+
+class SpotConfig(Strict):
+    """Real Spot connection settings (credentials come from the environment only)."""
+
+    hostname: str | None = None
+    port: Annotated[int, Field(ge=1, le=65535)] | None = None
+    ca_cert: Path | None = None
+    take_lease: bool = False
+    use_existing_estop: bool = False
+    stairs_mode: bool = True
+    camera: Literal["zed", "body"] = "zed"
+
+
+class PedipushConfig(Strict):
+    """The whole runtime configuration (defaults → --config FILE → --set a.b=c)."""
+
+    backend: Literal["sim", "spot", "fake"] = "sim"
+    runtime: RuntimeConfig = RuntimeConfig()
+    robot: RobotConfig
+    sim: SimConfig = SimConfig()
+    spot: SpotConfig = SpotConfig()
+
+
+# --------------------------------------------------------------------------- loading and errors
+class ConfigError(Exception):
+    """A configuration or scene file is wrong; ``str()`` is one readable line."""
+
+    def __init__(self, source: str, path: str, reason: str) -> None:
+        self.source, self.path, self.reason = source, path, reason
+        where = f"{source}: {path}" if path else source
+        super().__init__(f"{where}: {reason}")
+
+
+M = TypeVar("M", bound=BaseModel)
+
+
+def _loc(loc: Sequence[int | str]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out
+
+
+def _reason(err: Any) -> str:
+    msg = str(err["msg"])
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    ctx = err.get("ctx") or {}
+    if err["type"] == "extra_forbidden":
+        return "unknown key"
+    if err["type"] in ("enum", "literal_error") and "expected" in ctx:
+        return f"got {err.get('input')!r}; allowed: {ctx['expected']}"
+    inp = err.get("input")
+    if err["type"] not in ("missing",) and not isinstance(inp, dict | list):
+        return f"{msg} (got {inp!r})"
+    return msg
+
+
+def validate_model(model: type[M], data: Any, source: str) -> M:
+    """Validate ``data`` into ``model``; the first problem becomes a one-line ConfigError."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as e:
+        err = e.errors()[0]
+        more = f" (+{e.error_count() - 1} more)" if e.error_count() > 1 else ""
+        raise ConfigError(source, _loc(err["loc"]), _reason(err) + more) from None
+
+
+def read_yaml(path: Path | str) -> dict[str, Any]:
+    """Read a YAML mapping; missing files and syntax errors become ConfigError."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(str(p), "", "file not found")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        line = f"line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(str(p), line, f"invalid YAML: {getattr(e, 'problem', e)}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(str(p), "", f"expected a mapping at the top level, got {type(data).__name__}")
+    return data
+
+
+def deep_merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in extra.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def parse_override(text: str) -> dict[str, Any]:
+    """``a.b=c`` → {"a": {"b": c}} with c parsed as YAML (numbers, bools, lists)."""
+    if "=" not in text:
+        raise ConfigError("--set", text, "expected KEY.PATH=VALUE")
+    key, raw = text.split("=", 1)
+    parts = [p for p in key.strip().split(".") if p]
+    if not parts:
+        raise ConfigError("--set", text, "empty key")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError:
+        value = raw
+    out: dict[str, Any] = {parts[-1]: value}
+    for p in reversed(parts[:-1]):
+        out = {p: out}
+    return out
+
+
+def load_config(files: Iterable[Path | str] = (), overrides: Iterable[str] = ()) -> PedipushConfig:
+    """Layer defaults, robot constants, each ``--config`` file, then ``--set`` overrides."""
+    data: dict[str, Any] = {"robot": read_yaml(ROBOT_CONSTANTS)}
+    source = str(ROBOT_CONSTANTS)
+    for f in files:
+        data = deep_merge(data, read_yaml(f))
+        source = str(f)
+    sets = list(overrides)
+    for o in sets:
+        data = deep_merge(data, parse_override(o))
+    if sets:
+        source = f"{source} + --set"
+    return validate_model(PedipushConfig, data, source)
+
+
+def load_scene(path: Path | str) -> Scene:
+    """Load and validate a scene file (shared/SCENES.md)."""
+    return validate_model(Scene, read_yaml(path), str(path))
+
+
+def shipped_scenes() -> list[Path]:
+    return sorted(SCENES_DIR.glob("*.yaml"))

@@ -1,0 +1,1 @@
+"""pedipush.eval package."""

@@ -1,0 +1,1 @@
+"""sim_backend.fake_spot package."""
