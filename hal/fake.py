@@ -47,13 +47,14 @@ class ManualClock:
         self._t += dt_s
 
 
-def default_state(stamp_s: float = 0.0, xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                  height_m: float = 0.46) -> RobotState:
+def default_state(
+    stamp_s: float = 0.0, xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0), height_m: float = 0.46
+) -> RobotState:
     x, y, yaw = xy_yaw
     return RobotState(
         stamp_s=stamp_s,
         joints=JointState(STANDING_POSE, np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)),
-        body=BodyState([x, y, height_m], yaw_to_quat(yaw), np.zeros(3), np.zeros(3)),
+        body=BodyState(np.array([x, y, height_m]), yaw_to_quat(yaw), np.zeros(3), np.zeros(3)),
         foot_contacts=(True, True, True, True),
     )
 
@@ -126,8 +127,9 @@ class FakeRobot(ContextLifecycle):
         if not cmd.is_finite():
             raise CommandRejectedError("non-finite joint command", "INVALID_REQUEST")
         lo, hi = self.script.clamp_position
-        sent = JointCommand(np.clip(cmd.position, lo, hi), cmd.velocity, cmd.load, cmd.kp, cmd.kd,
-                            stamp_s=self.clock.now_s())
+        sent = JointCommand(
+            np.clip(cmd.position, lo, hi), cmd.velocity, cmd.load, cmd.kp, cmd.kd, stamp_s=self.clock.now_s()
+        )
         self.commands.append(sent)
         self._last_cmd_s = self.clock.now_s()
         return sent
@@ -196,8 +198,9 @@ class FakeCamera(ContextLifecycle):
         return self._last
 
 
-def open_fake_backend(config: Any = None, states: Iterable[RobotState] = (),
-                      frames: Iterable[PointCloudFrame | None] = ()) -> Backend:
+def open_fake_backend(
+    config: Any = None, states: Iterable[RobotState] = (), frames: Iterable[PointCloudFrame | None] = ()
+) -> Backend:
     """Build the fake backend (connected); ``handle`` is the FakeScript tests edit."""
     clock = ManualClock()
     script = FakeScript(states=deque(states), frames=deque(frames))

@@ -69,9 +69,7 @@ class BodyState:
             raise ValueError(f"quaternion must be a finite non-zero (w, x, y, z), got {q}")
         object.__setattr__(self, "quaternion", _vec(q / np.linalg.norm(q), 4, "quaternion"))
         object.__setattr__(self, "linear_velocity", _vec(self.linear_velocity, 3, "linear_velocity"))
-        object.__setattr__(
-            self, "angular_velocity", _vec(self.angular_velocity, 3, "angular_velocity")
-        )
+        object.__setattr__(self, "angular_velocity", _vec(self.angular_velocity, 3, "angular_velocity"))
 
     def rotation(self) -> FloatArray:
         """3x3 rotation odom_R_body."""
@@ -116,8 +114,7 @@ class JointCommand:
 
     def is_finite(self) -> bool:
         return all(
-            bool(np.isfinite(getattr(self, n)).all())
-            for n in ("position", "velocity", "load", "kp", "kd")
+            bool(np.isfinite(getattr(self, n)).all()) for n in ("position", "velocity", "load", "kp", "kd")
         )
 
 

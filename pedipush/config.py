@@ -11,7 +11,10 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from hal.types import JOINT_NAMES
+from pedipush.control.settings import ControlSettings
+from pedipush.planning.settings import PlanningConfig
 from pedipush.scene import Scene
+from pedipush.tracking.settings import TrackingConfig
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 SCENES_DIR = CONFIG_DIR / "scenes"
@@ -130,6 +133,9 @@ class PedipushConfig(Strict):
     robot: RobotConfig
     sim: SimConfig = SimConfig()
     spot: SpotConfig = SpotConfig()
+    planning: PlanningConfig = PlanningConfig()
+    control: ControlSettings = ControlSettings()
+    tracking: TrackingConfig = TrackingConfig()
 
 
 # --------------------------------------------------------------------------- loading and errors
@@ -158,7 +164,7 @@ def _loc(loc: Sequence[int | str]) -> str:
 def _reason(err: Any) -> str:
     msg = str(err["msg"])
     if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
+        msg = msg[len("Value error, ") :]
     ctx = err.get("ctx") or {}
     if err["type"] == "extra_forbidden":
         return "unknown key"

@@ -3,8 +3,8 @@
 from pedipush.world.geometry import OrientedBox, box_iou
 from pedipush.world.model import WorldModel
 from pedipush.world.objects import (
-    MovablePrimitive,
     Movability,
+    MovablePrimitive,
     ObjectStatus,
     PrimitiveEnd,
     PushDirection,
@@ -13,6 +13,15 @@ from pedipush.world.objects import (
 from pedipush.world.staircase import Staircase, StepEstimate
 
 __all__ = [
-    "MovablePrimitive", "Movability", "ObjectStatus", "OrientedBox", "PrimitiveEnd",
-    "PushDirection", "Staircase", "StepEstimate", "TrackedObject", "WorldModel", "box_iou",
+    "Movability",
+    "MovablePrimitive",
+    "ObjectStatus",
+    "OrientedBox",
+    "PrimitiveEnd",
+    "PushDirection",
+    "Staircase",
+    "StepEstimate",
+    "TrackedObject",
+    "WorldModel",
+    "box_iou",
 ]  # fmt: skip

@@ -73,8 +73,9 @@ class OrientedBox:
     def corners(self) -> FloatArray:
         """All eight vertices (8, 3): bottom four, then top four."""
         fp = self.footprint()
-        return np.vstack([np.column_stack([fp, np.full(4, self.bottom_z)]),
-                          np.column_stack([fp, np.full(4, self.top_z)])])
+        return np.vstack(
+            [np.column_stack([fp, np.full(4, self.bottom_z)]), np.column_stack([fp, np.full(4, self.top_z)])]
+        )
 
     def translated(self, delta: npt.ArrayLike) -> OrientedBox:
         return OrientedBox(self.center + np.asarray(delta, dtype=np.float64), self.size, self.yaw)
@@ -84,8 +85,10 @@ class OrientedBox:
         p = np.atleast_2d(np.asarray(points, dtype=np.float64)) - self.center
         local_xy = p[:, :2] @ rot2(self.yaw)
         half = self.size / 2 + margin_m
-        return (np.abs(local_xy[:, 0]) <= half[0]) & (np.abs(local_xy[:, 1]) <= half[1]) & (
-            np.abs(p[:, 2]) <= half[2]
+        return (
+            (np.abs(local_xy[:, 0]) <= half[0])
+            & (np.abs(local_xy[:, 1]) <= half[1])
+            & (np.abs(p[:, 2]) <= half[2])
         )
 
     def volume(self) -> float:

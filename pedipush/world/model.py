@@ -12,8 +12,8 @@ import numpy as np
 
 from pedipush.world.geometry import FloatArray, OrientedBox
 from pedipush.world.objects import (
-    MovablePrimitive,
     Movability,
+    MovablePrimitive,
     ObjectStatus,
     TrackedObject,
 )
@@ -80,16 +80,29 @@ class WorldModel:
         with self._lock:
             self._staircases[staircase.id] = staircase
 
-    def add_object(self, box: OrientedBox, cloud: FloatArray, stamp_s: float,
-                   movability: Movability = Movability.POTENTIALLY_MOVABLE, *,
-                   staircase_id: int | None = None, step_index: int | None = None,
-                   reason: str = "") -> TrackedObject:
+    def add_object(
+        self,
+        box: OrientedBox,
+        cloud: FloatArray,
+        stamp_s: float,
+        movability: Movability = Movability.POTENTIALLY_MOVABLE,
+        *,
+        staircase_id: int | None = None,
+        step_index: int | None = None,
+        reason: str = "",
+    ) -> TrackedObject:
         """Register a new object (a new unique id) and return it."""
         with self._lock:
             obj = TrackedObject(
-                id=self._next_id, box=box, cloud=np.asarray(cloud, dtype=np.float64),
-                movability=movability, staircase_id=staircase_id, step_index=step_index,
-                first_seen_s=stamp_s, last_seen_s=stamp_s, movability_reason=reason,
+                id=self._next_id,
+                box=box,
+                cloud=np.asarray(cloud, dtype=np.float64),
+                movability=movability,
+                staircase_id=staircase_id,
+                step_index=step_index,
+                first_seen_s=stamp_s,
+                last_seen_s=stamp_s,
+                movability_reason=reason,
             )
             self._next_id += 1
             self._objects[obj.id] = obj
@@ -107,14 +120,22 @@ class WorldModel:
             new = dataclasses.replace(old, **changes)
             self._objects[object_id] = new
         if "status" in changes and changes["status"] is not old.status:
-            log.info("object %d status %s → %s %s", object_id, old.status.value,
-                     new.status.value, new.status_reason)
+            log.info(
+                "object %d status %s → %s %s",
+                object_id,
+                old.status.value,
+                new.status.value,
+                new.status_reason,
+            )
         self._emit(event, new)
         return new
 
     def set_primitives(self, object_id: int, primitives: tuple[MovablePrimitive, ...]) -> TrackedObject:
-        mov = Movability.STATIC if self.get(object_id).movability is Movability.STATIC else (
-            Movability.MOVABLE if primitives else Movability.POTENTIALLY_MOVABLE)
+        mov = (
+            Movability.STATIC
+            if self.get(object_id).movability is Movability.STATIC
+            else (Movability.MOVABLE if primitives else Movability.POTENTIALLY_MOVABLE)
+        )
         return self.update_object(object_id, "primitives", primitives=tuple(primitives), movability=mov)
 
     def set_movability(self, object_id: int, movability: Movability, reason: str) -> TrackedObject:

@@ -90,7 +90,7 @@ class Staircase:
         """Tread under stair-frame x (0 before the first riser)."""
         if x_stair < 0:
             return 0
-        i = int(math.floor(x_stair / self.run_m)) + 1
+        i = math.floor(x_stair / self.run_m) + 1
         if self.total_steps is not None:
             i = min(i, self.total_steps)
         return i

@@ -1,0 +1,424 @@
+"""Task Plan Executor (Algorithm 1) as a tick-driven state machine that never blocks."""
+
+from __future__ import annotations
+
+import enum
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hal.protocols import Robot
+from hal.types import WalkGoal, WalkState
+from pedipush.planning.executor_ports import (
+    SE2,
+    ControlFeedback,
+    ControlMode,
+    ControlRequest,
+    PlanningError,
+    SegmentPlan,
+    SegmentPlanner,
+    TrackerPort,
+)
+from pedipush.planning.settings_executor import ExecutorSettings
+from pedipush.planning.task_plan import PushTask, TaskPlan
+from pedipush.world.model import WorldModel
+from pedipush.world.objects import Movability, MovablePrimitive, ObjectStatus
+
+log = logging.getLogger(__name__)
+
+
+class Phase(str, enum.Enum):
+    START = "start"
+    NEXT_TASK = "next_task"
+    PLAN_SEGMENT = "plan_segment"
+    ALIGN = "align"
+    TRIPOD_ENTER = "tripod_enter"
+    APPROACH = "approach"
+    PUSH = "push"
+    RETREAT = "retreat"
+    STAND_DOWN = "stand_down"
+    OBSERVE = "observe"
+    REOBSERVE = "reobserve"
+    EVALUATE = "evaluate"
+    CLIMB = "climb"
+    DONE = "done"
+    FAILED = "failed"
+
+
+class TaskOutcome(str, enum.Enum):
+    CLEARED = "cleared"
+    MARKED_STATIC = "marked_static"
+    LOST = "lost"
+    NOT_CLEARED = "not_cleared"
+
+
+@dataclass
+class TaskRecord:
+    """What happened to one task; ``prediction_errors_m`` per push (predicted vs next visual)."""
+
+    task: PushTask
+    outcome: TaskOutcome | None = None
+    reason: str = ""
+    pushes: int = 0
+    retries: int = 0
+    prediction_errors_m: list[float] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Transition:
+    t_s: float
+    source: Phase
+    target: Phase
+    reason: str
+    object_id: int | None
+
+
+class TaskPlanExecutor:
+    """Runs a TaskPlan: align → select leg → plan foot path → push with contact monitoring →
+    retreat → visual update → compare with the primitive's expected end → retry / next segment.
+
+    Call ``tick(now_s)`` at the executor rate; read ``request`` for the control task; feed
+    ``feedback`` from the control task. ``plan_factory`` builds the task plan at START (after
+    perception has populated the world model).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        world: WorldModel,
+        tracker: TrackerPort,
+        planner: SegmentPlanner,
+        settings: ExecutorSettings,
+        plan_factory: Callable[[WorldModel], TaskPlan],
+        climb_goal: Callable[[WorldModel], SE2 | None] | None = None,
+    ) -> None:
+        self.robot, self.world, self.tracker, self.planner = robot, world, tracker, planner
+        self.settings = settings
+        self.plan_factory = plan_factory
+        self.climb_goal = climb_goal
+        self.phase = Phase.START
+        self.request = ControlRequest()
+        self.feedback = ControlFeedback()
+        self.transitions: list[Transition] = []
+        self.records: list[TaskRecord] = []
+        self.plan: TaskPlan | None = None
+        self.climbed = False
+        self.failure = ""
+        self._queue: list[PushTask] = []
+        self._rec: TaskRecord | None = None
+        self._prim: MovablePrimitive | None = None
+        self._seg: SegmentPlan | None = None
+        self._phase_t0 = 0.0
+        self._now = 0.0
+        self._stall_anchor: tuple[float, np.ndarray] | None = None
+        self._visual_count0 = 0
+        self._predicted_center: np.ndarray | None = None
+        self._reobserved = False
+        self._observe_after_s = 0.0
+
+    # ------------------------------------------------------------------ public
+    @property
+    def finished(self) -> bool:
+        return self.phase in (Phase.DONE, Phase.FAILED)
+
+    @property
+    def current_object(self) -> int | None:
+        return self._rec.task.object_id if self._rec else None
+
+    def progress_line(self) -> str:
+        obj = f" object #{self.current_object}" if self._rec else ""
+        attempt = f" push {self._rec.pushes}" if self._rec and self._rec.pushes else ""
+        return f"{self.phase.value}{obj}{attempt}"
+
+    def tick(self, now_s: float) -> None:
+        self._now = now_s
+        if self.finished:
+            return
+        if self.feedback.fell:
+            self._abort_run("the robot fell")
+            return
+        handler = getattr(self, f"_on_{self.phase.value}")
+        handler()
+
+    # ------------------------------------------------------------------ helpers
+    def _go(self, phase: Phase, reason: str) -> None:
+        tr = Transition(self._now, self.phase, phase, reason, self.current_object)
+        self.transitions.append(tr)
+        log.info(
+            "[t=%.2f] %s → %s%s: %s",
+            self._now,
+            tr.source.value,
+            phase.value,
+            f" (object {tr.object_id})" if tr.object_id is not None else "",
+            reason,
+        )
+        self.phase = phase
+        self._phase_t0 = self._now
+
+    @property
+    def _elapsed(self) -> float:
+        return self._now - self._phase_t0
+
+    def _abort_run(self, reason: str) -> None:
+        self.failure = reason
+        self.request = ControlRequest(ControlMode.STAND)
+        if self._rec and self._rec.outcome is None:
+            self._finish_task(TaskOutcome.NOT_CLEARED, reason, next_phase=None)
+        try:
+            self.robot.safe_stop()
+        finally:
+            self._go(Phase.FAILED, reason)
+
+    def _finish_task(
+        self, outcome: TaskOutcome, reason: str, next_phase: Phase | None = Phase.NEXT_TASK
+    ) -> None:
+        assert self._rec is not None
+        self._rec.outcome, self._rec.reason = outcome, reason
+        log.info("task object %d: %s (%s)", self._rec.task.object_id, outcome.value, reason)
+        self._rec = None
+        self.request = ControlRequest(ControlMode.STAND)
+        if next_phase is not None:
+            self._go(next_phase, f"task {outcome.value}: {reason}")
+
+    def _fail_task_safely(self, reason: str) -> None:
+        """End the task, with the robot brought back to four legs first."""
+        assert self._rec is not None
+        self._rec.reason = reason
+        self._rec.outcome = TaskOutcome.NOT_CLEARED
+        self.request = ControlRequest(ControlMode.STAND)
+        self._go(Phase.STAND_DOWN, f"task failed: {reason}")
+
+    def _progress_m(self) -> float:
+        """How far the object has moved along the task's primitive (from the world model)."""
+        assert self._rec is not None and self._prim is not None
+        obj = self.world.get(self._rec.task.object_id)
+        box = obj.box
+        return float(np.dot(box.center - self._prim.path[0].center, self._prim.direction_vec))
+
+    def _follow(self, traj_name: str) -> bool:
+        """Send the current point of the segment's ``traj_name`` path; True when it has ended."""
+        assert self._seg is not None
+        traj = getattr(self._seg, traj_name)
+        self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, traj.at(self._elapsed))
+        return bool(self._elapsed >= traj.duration_s)
+
+    # ------------------------------------------------------------------ phases
+    def _on_start(self) -> None:
+        self.plan = self.plan_factory(self.world)
+        if not self.plan.feasible:
+            self._abort_run(self.plan.blocked_reason)
+            return
+        self._queue = list(self.plan.tasks)
+        self._go(Phase.NEXT_TASK, f"plan with {len(self._queue)} task(s)")
+
+    def _on_next_task(self) -> None:
+        if not self._queue:
+            goal = self.climb_goal(self.world) if self.climb_goal and self.settings.climb else None
+            if goal is None:
+                self._go(Phase.DONE, "plan complete")
+                return
+            self.robot.start_walk(
+                WalkGoal(goal.x, goal.y, goal.yaw, stairs_mode=True, timeout_s=self.settings.climb_timeout_s)
+            )
+            self._go(Phase.CLIMB, "plan complete; climbing the cleared stairs")
+            return
+        task = self._queue.pop(0)
+        self._rec = TaskRecord(task)
+        self.records.append(self._rec)
+        if task.object_id not in self.world:
+            self._finish_task(TaskOutcome.LOST, "object no longer in the world model")
+            return
+        obj = self.world.get(task.object_id)
+        prim = obj.primitive(task.direction)
+        if obj.movability is Movability.STATIC or prim is None:
+            self._finish_task(
+                TaskOutcome.MARKED_STATIC if obj.movability is Movability.STATIC else TaskOutcome.NOT_CLEARED,
+                "object is static"
+                if obj.movability is Movability.STATIC
+                else f"no {task.direction.value} primitive",
+            )
+            return
+        self._prim = prim
+        self._go(Phase.PLAN_SEGMENT, f"push {task.direction.value}, {prim.length_m:.2f} m primitive")
+
+    def _on_plan_segment(self) -> None:
+        assert self._rec is not None and self._prim is not None
+        pushed = max(0.0, self._progress_m())
+        try:
+            self._seg = self.planner.plan_segment(
+                self.world, self._rec.task.object_id, self._prim, pushed, self._prim.length_m
+            )
+        except PlanningError as e:
+            self._fail_task_safely(f"no foot path: {e}")
+            return
+        pose = self._seg.body_pose
+        self.robot.start_walk(
+            WalkGoal(pose.x, pose.y, pose.yaw, stairs_mode=True, timeout_s=self.settings.walk_timeout_s)
+        )
+        self._go(
+            Phase.ALIGN,
+            f"leg {self._seg.leg}, segment {self._seg.push_from_m:.2f}→"
+            f"{self._seg.push_to_m:.2f} m, stance ({pose.x:.2f}, {pose.y:.2f}, {pose.yaw:.2f})",
+        )
+
+    def _on_align(self) -> None:
+        status = self.robot.walk_status()
+        if status.state is WalkState.DONE:
+            assert self._seg is not None
+            self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, self._seg.approach.at(0.0))
+            self._go(Phase.TRIPOD_ENTER, "aligned")
+        elif status.state is WalkState.FAILED:
+            self._fail_task_safely(f"walk failed: {status.reason}")
+        elif self._elapsed > self.settings.walk_timeout_s:
+            self._fail_task_safely("walk timed out")
+
+    def _on_tripod_enter(self) -> None:
+        if self.feedback.tripod_ready:
+            self._go(Phase.APPROACH, "tripod stance established")
+        elif self._elapsed > self.settings.tripod_timeout_s:
+            self._fail_task_safely("could not establish a tripod stance")
+
+    def _on_approach(self) -> None:
+        if self._follow("approach"):
+            assert self._rec is not None and self._prim is not None
+            self._rec.pushes += 1
+            self.tracker.begin_push(self._rec.task.object_id, self._prim)
+            self._stall_anchor = None
+            self._go(Phase.PUSH, f"at the primitive start; push attempt {self._rec.pushes}")
+
+    def _on_push(self) -> None:
+        assert self._rec is not None
+        done = self._follow("push")
+        fb = self.feedback
+        oid = self._rec.task.object_id
+        if fb.in_contact and fb.foot_position is not None:
+            self.tracker.contact(oid, fb.foot_position)
+            if self._stalled(fb.foot_position):
+                self.tracker.end_push(oid)
+                self.tracker.mark_static(
+                    oid, f"push stalled in contact for {self.settings.stall_window_s:.1f} s"
+                )
+                self._rec.outcome = TaskOutcome.MARKED_STATIC
+                self._rec.reason = "push stalled in contact"
+                self._go(Phase.RETREAT, "stall: object marked static, aborting the push")
+                return
+        else:
+            self._stall_anchor = None
+        if done:
+            self._end_push()
+            self._go(Phase.RETREAT, "push path complete")
+
+    def _stalled(self, foot: np.ndarray) -> bool:
+        if (
+            self._stall_anchor is None
+            or np.linalg.norm(foot - self._stall_anchor[1]) > self.settings.stall_eps_m
+        ):
+            self._stall_anchor = (self._now, np.array(foot))
+            return False
+        return self._now - self._stall_anchor[0] >= self.settings.stall_window_s
+
+    def _end_push(self) -> None:
+        assert self._rec is not None
+        oid = self._rec.task.object_id
+        self.tracker.end_push(oid)
+        obj = self.world.get(oid)
+        self._predicted_center = np.array((obj.predicted_box or obj.box).center)
+        self._visual_count0 = self.tracker.visual_update_count(oid)
+
+    def _on_retreat(self) -> None:
+        if self._follow("retreat"):
+            self.request = ControlRequest(ControlMode.STAND)
+            self._go(Phase.STAND_DOWN, "foot back at the safe stance")
+
+    def _on_stand_down(self) -> None:
+        self.request = ControlRequest(ControlMode.STAND)
+        if not (self.feedback.standing or self._elapsed > self.settings.stand_timeout_s):
+            return
+        if self._rec is not None and self._rec.outcome is not None:
+            # failed or stalled task: it ends here, with four feet down
+            outcome, reason = self._rec.outcome, self._rec.reason
+            self._rec.outcome = None
+            self._finish_task(outcome, reason)
+            return
+        self._reobserved = False
+        self._observe_after_s = self._now
+        self._go(Phase.OBSERVE, "four-leg stance; waiting for the visual update")
+
+    def _on_observe(self) -> None:
+        assert self._rec is not None
+        oid = self._rec.task.object_id
+        obj = self.world.get(oid) if oid in self.world else None
+        if obj is None or obj.status is ObjectStatus.LOST:
+            self._finish_task(TaskOutcome.LOST, obj.status_reason if obj else "object removed")
+            return
+        if obj.status is ObjectStatus.OFF_STAIRCASE:
+            self._finish_task(TaskOutcome.CLEARED, "pushed off the staircase")
+            return
+        if self.tracker.visual_update_count(oid) > self._visual_count0:
+            if self._predicted_center is not None:
+                self._rec.prediction_errors_m.append(
+                    float(np.linalg.norm(obj.box.center - self._predicted_center))
+                )
+                self._predicted_center = None
+            self._go(Phase.EVALUATE, "visual update received")
+            return
+        if self._elapsed > self.settings.observe_timeout_s:
+            pose = None if self._reobserved else self.tracker.reobservation_pose(oid)
+            if pose is not None:
+                self._reobserved = True
+                self.robot.start_walk(
+                    WalkGoal(
+                        pose.x, pose.y, pose.yaw, stairs_mode=True, timeout_s=self.settings.walk_timeout_s
+                    )
+                )
+                self._go(Phase.REOBSERVE, "object expected out of view; moving to re-observe")
+            else:
+                self._go(Phase.EVALUATE, "no visual update; evaluating on the prediction")
+
+    def _on_reobserve(self) -> None:
+        status = self.robot.walk_status()
+        if status.finished or self._elapsed > self.settings.walk_timeout_s:
+            self._go(Phase.OBSERVE, f"re-observation walk {status.state.value}")
+
+    def _on_evaluate(self) -> None:
+        assert self._rec is not None and self._prim is not None and self._seg is not None
+        obj = self.world.get(self._rec.task.object_id)
+        if obj.movability is Movability.STATIC:
+            self._finish_task(TaskOutcome.MARKED_STATIC, obj.movability_reason or "marked static")
+            return
+        progress = self._progress_m()
+        thresh = self.settings.partial_push_thresh_m
+        remaining = self._prim.length_m - progress
+        if remaining <= thresh:
+            self._finish_task(TaskOutcome.CLEARED, f"at the primitive's end ({remaining * 100:.1f} cm short)")
+        elif progress >= self._seg.push_to_m - thresh:
+            self._go(Phase.PLAN_SEGMENT, f"segment done at {progress:.2f} m; next segment")
+        else:
+            self._rec.retries += 1
+            if self._rec.retries > self.settings.max_retries:
+                self._finish_task(
+                    TaskOutcome.NOT_CLEARED,
+                    f"partial push: {progress:.2f} of {self._prim.length_m:.2f} m after "
+                    f"{self.settings.max_retries} retries",
+                )
+            else:
+                self._go(
+                    Phase.PLAN_SEGMENT,
+                    f"partial push ({progress:.2f} m, expected "
+                    f"{self._seg.push_to_m:.2f} m): retry {self._rec.retries}",
+                )
+
+    def _on_climb(self) -> None:
+        status = self.robot.walk_status()
+        if status.state is WalkState.DONE:
+            self.climbed = True
+            self._go(Phase.DONE, "climbed the staircase")
+        elif status.state is WalkState.FAILED or self._elapsed > self.settings.climb_timeout_s:
+            self._go(Phase.DONE, f"climb failed: {status.reason or 'timeout'}")
+
+    def _on_done(self) -> None:  # pragma: no cover - finished states return early
+        pass
+
+    _on_failed = _on_done

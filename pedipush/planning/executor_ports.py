@@ -1,0 +1,99 @@
+"""What the Task Plan Executor talks to: control requests/feedback and the tracker, planner ports."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from pedipush.world.geometry import FloatArray
+from pedipush.world.model import WorldModel
+from pedipush.world.objects import MovablePrimitive
+
+
+class ControlMode(str, enum.Enum):
+    STAND = "stand"  # four legs, a_L = a_R = 0
+    TRIPOD = "tripod"  # one front leg manipulates, tracking ``foot_target``
+
+
+@dataclass(frozen=True)
+class ControlRequest:
+    """Executor → control task: what the policy should do now."""
+
+    mode: ControlMode = ControlMode.STAND
+    leg: str | None = None  # "fl" | "fr" in TRIPOD
+    foot_target: FloatArray | None = None  # odom, in TRIPOD
+
+
+@dataclass(frozen=True)
+class ControlFeedback:
+    """Control task → executor: the latest estimate (one value per control tick)."""
+
+    stamp_s: float = 0.0
+    in_contact: bool = False  # residual contact estimator on the pushing leg
+    foot_position: FloatArray | None = None  # odom, the manipulating foot (or None)
+    tripod_ready: bool = False  # body shifted, foot lifted: targets are being tracked
+    standing: bool = True  # four feet down and loaded
+    fell: bool = False
+
+
+@dataclass(frozen=True)
+class SE2:
+    x: float
+    y: float
+    yaw: float
+
+
+@dataclass(frozen=True)
+class FootTrajectory:
+    """Time-parameterised foot positions (odom); ``times_s`` start at 0."""
+
+    times_s: FloatArray
+    points: FloatArray
+
+    def at(self, t_s: float) -> FloatArray:
+        t = float(np.clip(t_s, 0.0, self.times_s[-1]))
+        return np.array([np.interp(t, self.times_s, self.points[:, k]) for k in range(3)])
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.times_s[-1])
+
+
+@dataclass(frozen=True)
+class SegmentPlan:
+    """One push attempt from one stance: the leg, where to stand, and the three foot paths."""
+
+    leg: str
+    body_pose: SE2
+    push_from_m: float  # distance along the primitive where this segment starts
+    push_to_m: float  # and ends
+    approach: FootTrajectory
+    push: FootTrajectory
+    retreat: FootTrajectory
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+
+class PlanningError(RuntimeError):
+    """No feasible foot path or stance for a push segment (the message says why)."""
+
+
+class SegmentPlanner(Protocol):
+    def plan_segment(
+        self, world: WorldModel, object_id: int, primitive: MovablePrimitive, pushed_m: float, target_m: float
+    ) -> SegmentPlan:
+        """Plan the next push segment starting ``pushed_m`` along ``primitive`` toward ``target_m``."""
+        ...
+
+
+class TrackerPort(Protocol):
+    """The tracker's movability/prediction API (Algorithm 1: UpdateWorldModelContact)."""
+
+    def begin_push(self, object_id: int, primitive: MovablePrimitive) -> None: ...
+    def contact(self, object_id: int, foot_position: FloatArray) -> None: ...
+    def end_push(self, object_id: int) -> None: ...
+    def mark_static(self, object_id: int, reason: str) -> None: ...
+    def visual_update_count(self, object_id: int) -> int: ...
+    def reobservation_pose(self, object_id: int) -> SE2 | None: ...

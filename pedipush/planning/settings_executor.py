@@ -1,0 +1,24 @@
+"""Executor settings (Algorithm 1 thresholds and timeouts)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Pos = Annotated[float, Field(gt=0)]
+
+
+class ExecutorSettings(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    stall_window_s: Pos = 5.0  # foot in contact and not moving this long ⇒ object static
+    stall_eps_m: Pos = 0.01  # "not moving": foot stays within this radius
+    max_retries: Annotated[int, Field(ge=0, le=20)] = 3
+    partial_push_thresh_m: Pos = 0.05  # THRESH of Algorithm 1
+    observe_timeout_s: Pos = 3.0  # wait this long for a post-push visual update
+    walk_timeout_s: Pos = 40.0
+    climb_timeout_s: Pos = 90.0
+    tripod_timeout_s: Pos = 8.0
+    stand_timeout_s: Pos = 5.0
+    climb: bool = True

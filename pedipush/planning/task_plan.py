@@ -1,0 +1,164 @@
+"""Task plan: which objects to push, in which direction, and in what order (beyond the paper).
+
+The method leaves task-plan generation out of scope. This planner clears a climbing corridor:
+a lateral band of the staircase (robot width + margin) that the robot walks up. Static objects
+cannot be moved, so the corridor is shifted sideways to avoid them when the staircase is wide
+enough; every movable object that still intersects the corridor gets one task, lowest tread
+first, pushed in the direction that clears the corridor with the shortest push.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from pedipush.world.geometry import OrientedBox
+from pedipush.world.model import WorldModel
+from pedipush.world.objects import Movability, ObjectStatus, PushDirection, TrackedObject
+from pedipush.world.staircase import Staircase
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PushTask:
+    """Push ``object_id`` along its ``direction`` primitive by at least ``clear_distance_m``."""
+
+    object_id: int
+    direction: PushDirection
+    clear_distance_m: float
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class TaskPlan:
+    tasks: tuple[PushTask, ...]
+    corridor_center_y_m: float  # stair frame
+    corridor_width_m: float
+    blocked_reason: str = ""  # non-empty: the stairs cannot be cleared
+
+    @property
+    def feasible(self) -> bool:
+        return not self.blocked_reason
+
+
+class PlanError(ValueError):
+    """An explicit plan names an unknown object or a primitive it does not have."""
+
+
+def _lateral_span(stairs: Staircase, box: OrientedBox) -> tuple[float, float]:
+    y = stairs.to_stair(np.column_stack([box.footprint(), np.zeros(4)]))[:, 1]
+    return float(y.min()), float(y.max())
+
+
+def _in_corridor(span: tuple[float, float], center: float, half: float) -> bool:
+    return span[1] > center - half and span[0] < center + half
+
+
+def _choose_corridor(stairs: Staircase, statics: list[TrackedObject], width: float) -> float | None:
+    """Corridor centre (stair y) closest to the stair centre line that avoids every static object."""
+    half = width / 2
+    lo = stairs.y_center_m - stairs.width_m / 2 + half
+    hi = stairs.y_center_m + stairs.width_m / 2 - half
+    if lo > hi:
+        return None
+    candidates = np.arange(lo, hi + 1e-9, 0.01)
+    candidates = candidates[np.argsort(np.abs(candidates - stairs.y_center_m), kind="stable")]
+    spans = [_lateral_span(stairs, o.box) for o in statics]
+    for c in candidates:
+        if not any(_in_corridor(s, float(c), half) for s in spans):
+            return float(c)
+    return None
+
+
+def plan_tasks(world: WorldModel, robot_width_m: float = 0.5, margin_m: float = 0.1) -> TaskPlan:
+    """Plan pushes that clear a climbing corridor on the first staircase of ``world``."""
+    stairs = world.staircase()
+    width = robot_width_m + 2 * margin_m
+    if stairs is None:
+        return TaskPlan((), 0.0, width, blocked_reason="no staircase in the world model")
+    active = [o for o in world.objects() if o.status not in (ObjectStatus.OFF_STAIRCASE, ObjectStatus.LOST)]
+    statics = [o for o in active if o.movability is Movability.STATIC]
+    center = _choose_corridor(stairs, statics, width)
+    if center is None:
+        ids = ", ".join(str(o.id) for o in statics) or "none"
+        return TaskPlan(
+            (),
+            stairs.y_center_m,
+            width,
+            blocked_reason=(
+                f"no {width:.2f} m corridor up the {stairs.width_m:.2f} m wide staircase avoids the "
+                f"static objects (ids {ids})"
+            ),
+        )
+    half = width / 2
+    tasks: list[tuple[int, float, PushTask]] = []
+    for obj in active:
+        if obj.movability is Movability.STATIC:
+            continue
+        span = _lateral_span(stairs, obj.box)
+        if not _in_corridor(span, center, half):
+            continue
+        # distance each direction must push to leave the band
+        needs = {
+            PushDirection.LEFT: (center + half) - span[0],
+            PushDirection.RIGHT: span[1] - (center - half),
+        }
+        options = []
+        for d, need in needs.items():
+            prim = obj.primitive(d)
+            if prim is not None and prim.length_m + 1e-6 >= need:
+                options.append((need, d))
+        step = obj.step_index if obj.step_index is not None else 0
+        if not options:
+            tasks.append(
+                (
+                    step,
+                    obj.box.center[2],
+                    PushTask(
+                        obj.id,
+                        min(needs, key=lambda d: needs[d]),
+                        0.0,
+                        reason="no primitive clears the corridor; pushing as far as possible",
+                    ),
+                )
+            )
+            continue
+        need, d = min(options)
+        tasks.append(
+            (
+                step,
+                obj.box.center[2],
+                PushTask(obj.id, d, float(need), reason=f"clears the corridor after {need:.2f} m"),
+            )
+        )
+    tasks.sort(key=lambda t: (t[0], t[1]))
+    plan = TaskPlan(tuple(t for _, _, t in tasks), center, width)
+    log.info(
+        "task plan: corridor y=%.2f, %d task(s): %s",
+        center,
+        len(plan.tasks),
+        ", ".join(f"#{t.object_id}→{t.direction.value}" for t in plan.tasks) or "none",
+    )
+    return plan
+
+
+def explicit_plan(world: WorldModel, spec: str) -> TaskPlan:
+    """Parse an explicit plan "ID:left,ID:right" (``--plan``) against the world model."""
+    tasks = []
+    for part in (p.strip() for p in spec.split(",") if p.strip()):
+        try:
+            sid, sdir = part.split(":")
+            oid, direction = int(sid), PushDirection(sdir.strip().lower())
+        except ValueError:
+            raise PlanError(f"plan entry {part!r}: expected ID:left or ID:right") from None
+        if oid not in world:
+            raise PlanError(f"plan entry {part!r}: no object with id {oid}")
+        prim = world.get(oid).primitive(direction)
+        if prim is None:
+            raise PlanError(f"plan entry {part!r}: object {oid} has no {direction.value} primitive")
+        tasks.append(PushTask(oid, direction, prim.length_m, reason="explicit plan"))
+    stairs = world.staircase()
+    return TaskPlan(tuple(tasks), stairs.y_center_m if stairs else 0.0, 0.0)

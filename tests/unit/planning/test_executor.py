@@ -1,0 +1,290 @@
+"""TaskPlanExecutor state machine against the fake robot and a scripted tracker/planner."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hal.fake import open_fake_backend
+from pedipush.planning.executor import Phase, TaskOutcome, TaskPlanExecutor
+from pedipush.planning.executor_ports import (
+    SE2,
+    ControlFeedback,
+    ControlMode,
+    FootTrajectory,
+    PlanningError,
+    SegmentPlan,
+)
+from pedipush.planning.settings_executor import ExecutorSettings
+from pedipush.planning.task_plan import plan_tasks
+from pedipush.world import (
+    Movability,
+    MovablePrimitive,
+    ObjectStatus,
+    OrientedBox,
+    PrimitiveEnd,
+    PushDirection,
+    Staircase,
+    WorldModel,
+)
+
+DT = 0.05
+
+
+def line(a: np.ndarray, b: np.ndarray, duration: float) -> FootTrajectory:
+    return FootTrajectory(np.array([0.0, duration]), np.vstack([a, b]))
+
+
+class ScriptedTracker:
+    """Moves the box with the foot projected on the primitive (what the real tracker predicts)."""
+
+    def __init__(self, world: WorldModel, push_fraction: list[float]) -> None:
+        self.world = world
+        self.fractions = push_fraction  # how much of the commanded segment really moves, per push
+        self.visual = 0
+        self.prim: MovablePrimitive | None = None
+        self.calls: list[str] = []
+        self.pushes = 0
+        self._start_box: OrientedBox | None = None
+        self._d = 0.0
+
+    def begin_push(self, object_id: int, primitive: MovablePrimitive) -> None:
+        self.prim = primitive
+        self._start_box = self.world.get(object_id).box
+        self._d = 0.0
+        self.calls.append("begin")
+
+    def contact(self, object_id: int, foot_position: np.ndarray) -> None:
+        assert self.prim is not None and self._start_box is not None
+        frac = self.fractions[min(self.pushes, len(self.fractions) - 1)]
+        d0 = float(np.dot(self._start_box.center - self.prim.path[0].center, self.prim.direction_vec))
+        d = min(self.prim.project(foot_position), self.prim.length_m) - d0
+        self._d = max(self._d, d * frac)
+        self.world.update_object(
+            object_id,
+            "predicted",
+            predicted_box=self._start_box.translated(self.prim.direction_vec * self._d),
+        )
+
+    def end_push(self, object_id: int) -> None:
+        self.calls.append("end")
+        self.pushes += 1
+
+    def mark_static(self, object_id: int, reason: str) -> None:
+        self.world.set_movability(object_id, Movability.STATIC, reason)
+
+    def visual_update_count(self, object_id: int) -> int:
+        return self.visual
+
+    def reobservation_pose(self, object_id: int) -> SE2 | None:
+        return None
+
+    def see(self) -> None:
+        """A visual update confirms the predicted box."""
+        for o in self.world.objects():
+            if o.predicted_box is not None:
+                self.world.update_object(
+                    o.id,
+                    "visual_update",
+                    box=o.predicted_box,
+                    predicted_box=None,
+                    status=ObjectStatus.VISIBLE,
+                )
+        self.visual += 1
+
+
+class Planner:
+    def __init__(self, fail: bool = False) -> None:
+        self.fail = fail
+        self.calls = 0
+
+    def plan_segment(
+        self, world: WorldModel, object_id: int, primitive: MovablePrimitive, pushed_m: float, target_m: float
+    ) -> SegmentPlan:
+        self.calls += 1
+        if self.fail:
+            raise PlanningError("goal voxel occupied")
+        a = primitive.contact_at(pushed_m) - primitive.direction_vec * 0.05
+        b = primitive.contact_at(target_m)
+        rest = a + np.array([-0.2, 0.0, 0.0])
+        return SegmentPlan(
+            "fr",
+            SE2(0.5, 0.0, 0.0),
+            pushed_m,
+            target_m,
+            line(rest, a, 0.5),
+            line(a, b, 2.0),
+            line(b, rest, 0.5),
+        )
+
+
+def world_with_box(y: float = 0.0) -> tuple[WorldModel, int]:
+    w = WorldModel()
+    w.set_staircase(Staircase(1, np.array([1.0, 0.0, 0.0]), 0.0, 0.17, 0.3, 1.2, 4))
+    box = OrientedBox(np.array([1.15, y, 0.27]), np.array([0.2, 0.25, 0.2]), 0.0)
+    oid = w.add_object(box, np.zeros((0, 3)), 0.0, step_index=1).id
+    prims = []
+    for d, s in ((PushDirection.LEFT, 1.0), (PushDirection.RIGHT, -1.0)):
+        v = np.array([0.0, s, 0.0])
+        length = 0.6 - 0.125 - s * y
+        path = tuple(box.translated(v * t) for t in np.linspace(0.0, length, 10))
+        prims.append(MovablePrimitive(d, v, box.center - v * 0.125, path, PrimitiveEnd.EDGE))
+    w.set_primitives(oid, tuple(prims))
+    return w, oid
+
+
+def run(
+    ex: TaskPlanExecutor,
+    tracker: ScriptedTracker,
+    contact: bool = True,
+    foot_moves: bool = True,
+    max_ticks: int = 4000,
+) -> None:
+    t = 0.0
+    for _ in range(max_ticks):
+        if ex.finished:
+            return
+        req = ex.request
+        standing = req.mode is ControlMode.STAND
+        foot = req.foot_target if req.foot_target is not None else None
+        if foot is not None and not foot_moves and ex.phase is Phase.PUSH:
+            foot = tracker.prim.contact_at(0.05) if tracker.prim else foot
+        ex.feedback = ControlFeedback(
+            t,
+            in_contact=contact and ex.phase is Phase.PUSH,
+            foot_position=foot,
+            tripod_ready=req.mode is ControlMode.TRIPOD,
+            standing=standing,
+        )
+        if ex.phase is Phase.OBSERVE:
+            tracker.see()
+        ex.tick(t)
+        t += DT
+    raise AssertionError(f"executor did not finish: {ex.phase}")
+
+
+def make(world: WorldModel, tracker: ScriptedTracker, planner: Planner, **settings: object):
+    backend = open_fake_backend()
+    backend.handle.walk_ticks = 2
+    ex = TaskPlanExecutor(
+        backend.robot,
+        world,
+        tracker,
+        planner,
+        ExecutorSettings(**settings),
+        plan_factory=plan_tasks,
+        climb_goal=lambda w: SE2(3.0, 0.0, 0.0),
+    )
+    return ex, backend
+
+
+def test_full_push_clears_and_climbs() -> None:
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, backend = make(w, tr, Planner())
+    run(ex, tr)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.CLEARED, rec.reason
+    assert rec.pushes == 1 and rec.retries == 0
+    assert ex.climbed and ex.phase is Phase.DONE
+    assert tr.calls == ["begin", "end"]
+    assert rec.prediction_errors_m == [pytest.approx(0.0)]
+    phases = [t.target for t in ex.transitions]
+    for p in (
+        Phase.ALIGN,
+        Phase.TRIPOD_ENTER,
+        Phase.APPROACH,
+        Phase.PUSH,
+        Phase.RETREAT,
+        Phase.STAND_DOWN,
+        Phase.OBSERVE,
+        Phase.EVALUATE,
+        Phase.CLIMB,
+        Phase.DONE,
+    ):
+        assert p in phases
+    assert all(t.reason for t in ex.transitions)  # every transition says why
+
+
+def test_partial_push_retries_then_clears() -> None:
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [0.4, 1.0])  # first push only moves the box 40 % of the way
+    ex, _ = make(w, tr, Planner())
+    run(ex, tr)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.CLEARED
+    assert rec.pushes == 2 and rec.retries == 1
+    assert any("partial push" in t.reason for t in ex.transitions)
+
+
+def test_retries_are_bounded() -> None:
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [0.0])
+    ex, _ = make(w, tr, Planner(), max_retries=2)
+    run(ex, tr)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.NOT_CLEARED and rec.pushes == 3
+    assert "after 2 retries" in rec.reason
+
+
+def test_stall_marks_static_and_returns_to_stance() -> None:
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [0.0])
+    ex, _ = make(w, tr, Planner(), stall_window_s=1.0)
+    ex.planner = Planner()
+    run(ex, tr, foot_moves=False)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.MARKED_STATIC
+    assert w.get(oid).movability is Movability.STATIC
+    phases = [t.target for t in ex.transitions]
+    assert phases.index(Phase.RETREAT) < phases.index(Phase.STAND_DOWN)
+    assert ex.request.mode is ControlMode.STAND
+
+
+def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner(fail=True))
+    run(ex, tr)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.NOT_CLEARED and "no foot path" in rec.reason
+    assert ex.phase is Phase.DONE  # the run ends cleanly, robot still climbs
+    assert ex.request.mode is ControlMode.STAND
+
+
+def test_walk_failure_ends_task_with_reason() -> None:
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, backend = make(w, tr, Planner())
+    backend.handle.walk_fails = "BLOCKED by obstacle"
+    run(ex, tr)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.NOT_CLEARED and "BLOCKED" in rec.reason
+    assert not ex.climbed
+
+
+def test_lost_object_ends_task() -> None:
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner())
+    orig_see = tr.see
+
+    def lose() -> None:
+        w.set_status(oid, ObjectStatus.LOST, "not re-detected after the push")
+
+    tr.see = lose  # type: ignore[method-assign]
+    run(ex, tr)
+    assert ex.records[0].outcome is TaskOutcome.LOST
+    assert "not re-detected" in ex.records[0].reason
+    tr.see = orig_see  # type: ignore[method-assign]
+
+
+def test_fall_aborts_run_with_safe_stop() -> None:
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, backend = make(w, tr, Planner())
+    ex.tick(0.0)
+    ex.feedback = ControlFeedback(0.05, fell=True)
+    ex.tick(0.05)
+    assert ex.phase is Phase.FAILED and ex.failure == "the robot fell"
+    assert "safe_stop" in backend.robot.events

@@ -1,0 +1,95 @@
+"""Task plan: corridor objects first, shortest clearing push, statics avoided or blocking."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pedipush.planning.task_plan import PlanError, explicit_plan, plan_tasks
+from pedipush.world import (
+    Movability,
+    MovablePrimitive,
+    OrientedBox,
+    PrimitiveEnd,
+    PushDirection,
+    Staircase,
+    WorldModel,
+)
+
+
+def stairs(width: float = 1.2) -> Staircase:
+    return Staircase(id=1, origin=np.array([1.0, 0.0, 0.0]), yaw=0.0, rise_m=0.17, run_m=0.3,
+                     width_m=width, steps_seen=4)
+
+
+def add(world: WorldModel, step: int, y: float, size_y: float = 0.25, static: bool = False,
+        reach: float = 0.6) -> int:
+    s = world.staircase()
+    assert s is not None
+    box = OrientedBox(np.array([1.0 + (step - 0.5) * 0.3, y, step * 0.17 + 0.1]),
+                      np.array([0.2, size_y, 0.2]), 0.0)
+    obj = world.add_object(box, np.zeros((0, 3)), 0.0, step_index=step,
+                           movability=Movability.STATIC if static else Movability.POTENTIALLY_MOVABLE)
+    if not static:
+        prims = []
+        for d, sign in ((PushDirection.LEFT, 1.0), (PushDirection.RIGHT, -1.0)):
+            vec = np.array([0.0, sign, 0.0])
+            limit = s.width_m / 2 - size_y / 2
+            length = max(0.0, min(reach, limit - sign * y))
+            path = tuple(box.translated(vec * t) for t in np.linspace(0, length, 5))
+            start = box.center - vec * size_y / 2
+            prims.append(MovablePrimitive(d, vec, start, path, PrimitiveEnd.EDGE))
+        world.set_primitives(obj.id, tuple(prims))
+    return obj.id
+
+
+def test_orders_by_tread_and_picks_shortest_clearing_direction() -> None:
+    w = WorldModel()
+    w.set_staircase(stairs())
+    high = add(w, 2, -0.05)  # slightly right of centre: pushing right clears sooner
+    low = add(w, 1, 0.10)  # left of centre: pushing left clears sooner
+    far = add(w, 1, 0.5, size_y=0.15)  # outside the corridor: no task
+    plan = plan_tasks(w)
+    assert plan.feasible
+    assert [t.object_id for t in plan.tasks] == [low, high]
+    assert far not in [t.object_id for t in plan.tasks]
+    by_id = {t.object_id: t for t in plan.tasks}
+    assert by_id[low].direction is PushDirection.LEFT
+    assert by_id[high].direction is PushDirection.RIGHT
+    # corridor is 0.7 m: box at y=0.10 (0.25 wide) spans -0.025..0.225 → push left 0.375 m
+    assert by_id[low].clear_distance_m == pytest.approx(0.35 + 0.025, abs=1e-6)
+
+
+def test_static_object_shifts_corridor_when_wide_enough() -> None:
+    w = WorldModel()
+    w.set_staircase(stairs(width=1.6))
+    rock = add(w, 1, 0.45, static=True)
+    plan = plan_tasks(w)
+    assert plan.feasible and plan.tasks == ()
+    assert plan.corridor_center_y_m + plan.corridor_width_m / 2 <= 0.45 - 0.125 + 1e-9
+    assert rock in w
+
+
+def test_static_object_blocks_narrow_stairs_with_reason() -> None:
+    w = WorldModel()
+    w.set_staircase(stairs(width=0.9))
+    add(w, 1, 0.0, static=True)
+    plan = plan_tasks(w)
+    assert not plan.feasible
+    assert "static objects" in plan.blocked_reason and "ids 1" in plan.blocked_reason
+
+
+def test_no_staircase() -> None:
+    assert "no staircase" in plan_tasks(WorldModel()).blocked_reason
+
+
+def test_explicit_plan_parsing_and_errors() -> None:
+    w = WorldModel()
+    w.set_staircase(stairs())
+    oid = add(w, 1, 0.0)
+    plan = explicit_plan(w, f"{oid}:right")
+    assert plan.tasks[0].direction is PushDirection.RIGHT
+    with pytest.raises(PlanError, match="no object with id 9"):
+        explicit_plan(w, "9:left")
+    with pytest.raises(PlanError, match="expected ID:left"):
+        explicit_plan(w, "1-up")
