@@ -179,9 +179,9 @@ def make(world: WorldModel, tracker: ScriptedTracker, planner: Planner, **settin
 
 
 def test_full_push_clears_and_climbs() -> None:
-    w, oid = world_with_box(0.05)
+    w, _oid = world_with_box(0.05)
     tr = ScriptedTracker(w, [1.0])
-    ex, backend = make(w, tr, Planner())
+    ex, _backend = make(w, tr, Planner())
     run(ex, tr)
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.CLEARED, rec.reason
@@ -207,7 +207,7 @@ def test_full_push_clears_and_climbs() -> None:
 
 
 def test_partial_push_retries_then_clears() -> None:
-    w, oid = world_with_box(0.05)
+    w, _oid = world_with_box(0.05)
     tr = ScriptedTracker(w, [0.4, 1.0])  # first push only moves the box 40 % of the way
     ex, _ = make(w, tr, Planner())
     run(ex, tr)
@@ -218,7 +218,7 @@ def test_partial_push_retries_then_clears() -> None:
 
 
 def test_retries_are_bounded() -> None:
-    w, oid = world_with_box(0.05)
+    w, _oid = world_with_box(0.05)
     tr = ScriptedTracker(w, [0.0])
     ex, _ = make(w, tr, Planner(), max_retries=2)
     run(ex, tr)
@@ -242,7 +242,7 @@ def test_stall_marks_static_and_returns_to_stance() -> None:
 
 
 def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:
-    w, oid = world_with_box(0.05)
+    w, _oid = world_with_box(0.05)
     tr = ScriptedTracker(w, [1.0])
     ex, _ = make(w, tr, Planner(fail=True))
     run(ex, tr)
@@ -253,7 +253,7 @@ def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:
 
 
 def test_walk_failure_ends_task_with_reason() -> None:
-    w, oid = world_with_box(0.05)
+    w, _oid = world_with_box(0.05)
     tr = ScriptedTracker(w, [1.0])
     ex, backend = make(w, tr, Planner())
     backend.handle.walk_fails = "BLOCKED by obstacle"
@@ -280,7 +280,7 @@ def test_lost_object_ends_task() -> None:
 
 
 def test_fall_aborts_run_with_safe_stop() -> None:
-    w, oid = world_with_box(0.05)
+    w, _oid = world_with_box(0.05)
     tr = ScriptedTracker(w, [1.0])
     ex, backend = make(w, tr, Planner())
     ex.tick(0.0)
