@@ -87,5 +87,9 @@ def setup_logging(verbose: bool) -> None:
         level = getattr(logging, os.environ["PEDIPUSH_LOG"].upper(), level)
     from rich.logging import RichHandler
 
-    logging.basicConfig(level=level, handlers=[RichHandler(console=console, show_path=False)],
-                        format="%(name)s: %(message)s", force=True)
+    logging.basicConfig(
+        level=level,
+        handlers=[RichHandler(console=console, show_path=False)],
+        format="%(name)s: %(message)s",
+        force=True,
+    )

@@ -154,7 +154,9 @@ class Scene(Strict):
         return self
 
 
-def object_footprint(obj: ObjectSpec, lateral_m: float | None = None, yaw_rad: float | None = None) -> np.ndarray:
+def object_footprint(
+    obj: ObjectSpec, lateral_m: float | None = None, yaw_rad: float | None = None
+) -> np.ndarray:
     """Footprint corners (4, 2) in the stair frame (x along the climb, y left)."""
     along, lateral, _ = obj.dims
     cx = obj.depth_m  # relative to the tread middle; the caller adds the tread centre when needed
@@ -168,8 +170,9 @@ def object_footprint(obj: ObjectSpec, lateral_m: float | None = None, yaw_rad: f
     return half @ rot.T + np.array([cx, cy])
 
 
-def placement_problem(stairs: StaircaseSpec, obj: ObjectSpec, lateral_m: float | None = None,
-                      yaw_rad: float | None = None) -> str | None:
+def placement_problem(
+    stairs: StaircaseSpec, obj: ObjectSpec, lateral_m: float | None = None, yaw_rad: float | None = None
+) -> str | None:
     """Why ``obj`` does not fit on its tread, or None when it does."""
     if obj.step > stairs.steps:
         return f"step {obj.step} does not exist (the staircase has {stairs.steps} steps)"
@@ -180,12 +183,16 @@ def placement_problem(stairs: StaircaseSpec, obj: ObjectSpec, lateral_m: float |
     else:
         x_lo, x_hi = -half_run, half_run
     if pts[:, 0].min() < x_lo - 1e-9 or pts[:, 0].max() > x_hi + 1e-9:
-        return (f"footprint spans {pts[:, 0].min():+.3f}..{pts[:, 0].max():+.3f} m along the stair "
-                f"but tread {obj.step} is {stairs.run_m:.3f} m deep (allowed {x_lo:+.3f}..{x_hi:+.3f})")
+        return (
+            f"footprint spans {pts[:, 0].min():+.3f}..{pts[:, 0].max():+.3f} m along the stair "
+            f"but tread {obj.step} is {stairs.run_m:.3f} m deep (allowed {x_lo:+.3f}..{x_hi:+.3f})"
+        )
     if pts[:, 1].min() < -half_width - 1e-9 or pts[:, 1].max() > half_width + 1e-9:
         side = "wall" if stairs.sides is not Sides.OPEN else "edge"
-        return (f"footprint spans {pts[:, 1].min():+.3f}..{pts[:, 1].max():+.3f} m laterally, past the "
-                f"tread's {side} at ±{half_width:.3f} m")
+        return (
+            f"footprint spans {pts[:, 1].min():+.3f}..{pts[:, 1].max():+.3f} m laterally, past the "
+            f"tread's {side} at ±{half_width:.3f} m"
+        )
     return None
 
 

@@ -28,8 +28,15 @@ class TaskStats:
     def summary(self) -> dict[str, float | int]:
         d = np.asarray(self.durations_s) * 1e3
         if d.size == 0:
-            return {"calls": 0, "rate_hz": 1.0 / self.period_s, "mean_ms": 0.0, "p99_ms": 0.0,
-                    "max_ms": 0.0, "overruns": 0, "late_starts": 0}
+            return {
+                "calls": 0,
+                "rate_hz": 1.0 / self.period_s,
+                "mean_ms": 0.0,
+                "p99_ms": 0.0,
+                "max_ms": 0.0,
+                "overruns": 0,
+                "late_starts": 0,
+            }
         return {
             "calls": int(d.size),
             "rate_hz": round(1.0 / self.period_s, 3),

@@ -118,9 +118,11 @@ class Scheduler:
         for t in self.tasks:
             groups.setdefault(t.group if t.group in ("control", "perception") else "main", []).append(t)
         threads = [
-            threading.Thread(target=self._thread_loop, args=(g, tasks, timeout_s),
-                             name=f"pedipush-{g}", daemon=True)
-            for g, tasks in groups.items() if g != "main"
+            threading.Thread(
+                target=self._thread_loop, args=(g, tasks, timeout_s), name=f"pedipush-{g}", daemon=True
+            )
+            for g, tasks in groups.items()
+            if g != "main"
         ]
         for th in threads:
             th.start()

@@ -64,7 +64,7 @@ def test_realtime_runs_groups_in_threads_and_reports() -> None:
 
     seen: dict[str, set[str]] = {"control": set(), "perception": set(), "executor": set()}
 
-    def rec(group: str):  # noqa: ANN202
+    def rec(group: str):
         return lambda t: seen[group].add(threading.current_thread().name)
 
     tasks = [Task("control", 100.0, rec("control"), "control"),
