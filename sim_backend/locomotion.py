@@ -1,0 +1,249 @@
+"""Stand-in for Spot's built-in locomotion (the SDK local planner) in the sim.
+
+Not a gait: the base is moved **kinematically** along a straight SE2 path to the goal in small
+increments (one per internal tick, ``max_speed_m_s`` and ``yaw_rate_rad_s`` caps). At each
+increment the legs keep the standing stance: every foot is put on the terrain found below its
+nominal position by ``mj_ray`` (stairs included), slid fore/aft to keep the sphere off tread
+edges, the body is set at the standing height above the mean foot height and pitched with the
+terrain, and the joints come from IK. A foot landing on a movable object, or the robot touching
+one, ends the walk FAILED ("blocked by an obstacle") with the robot left at its last free pose.
+At the goal the standing robot is handed back to physics and the standing controller, and the
+walk is DONE after a settling time. Used only for navigation, never during manipulation.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from hal.types import FloatArray, WalkGoal, WalkState, WalkStatus
+from sim_backend import names
+from sim_backend.spot_model import FOOT_RADIUS_M, STANDING_JOINTS, standing_body_height
+
+if TYPE_CHECKING:
+    from sim_backend.robot import SimRobot
+
+log = logging.getLogger(__name__)
+
+ROBOT_GEOM_GROUP = 1  # spot.xml puts every robot geom in group 1; terrain rays skip it
+EDGE_MARGIN_M = 0.06  # foot centre at least this far (along the walk) from a height step
+FLAT_TOL_M = 0.005
+SHIFTS_M = (0.0, 0.03, -0.03, 0.06, -0.06, 0.09, -0.09, 0.12, -0.12)
+MAX_PITCH_RAD = 0.45
+
+
+def _quat_yaw_pitch(yaw: float, pitch: float) -> FloatArray:
+    """(w, x, y, z) of R = Rz(yaw) Ry(pitch); pitch > 0 lowers the nose (Spot convention)."""
+    qz = np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)])
+    qy = np.array([np.cos(pitch / 2), 0, np.sin(pitch / 2), 0])
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, qz, qy)
+    return out
+
+
+class Blocked(Exception):
+    """The path is blocked (object under a foot or touching the robot, foot out of reach)."""
+
+
+class KinematicWalker:
+    """Moves the SimRobot's base along the SE2 path; see the module docstring."""
+
+    def __init__(self, robot: SimRobot, yaw_rate_rad_s: float = 0.6, settle_s: float = 1.0) -> None:
+        self.robot = robot
+        self.model, self.data = robot.model, robot.data
+        self.yaw_rate, self.settle_s = yaw_rate_rad_s, settle_s
+        m = self.model
+        base = robot.world.body_id("body")
+        self._robot_bodies = {b for b in range(m.nbody) if int(m.body_rootid[b]) == base}
+        self._geomgroup = np.ones(6, dtype=np.uint8)
+        self._geomgroup[ROBOT_GEOM_GROUP] = 0
+        self._nominal_feet = robot.rb.foot_positions_body(STANDING_JOINTS)  # (4, 3) body frame
+        self._foot_sites = [robot.world.site_id(n) for n in names.FOOT_SITES]
+        self._height = standing_body_height()
+        self._status = WalkStatus(WalkState.IDLE)
+        self._goal: WalkGoal | None = None
+        self._phase = "idle"
+        self._joints = STANDING_JOINTS.copy()
+
+    # ------------------------------------------------------------------ public
+    def status(self) -> WalkStatus:
+        return self._status
+
+    def start(self, goal: WalkGoal, t: float) -> None:
+        r = self.robot
+        self._goal = goal
+        gx, gy = self._goal_in_world()
+        pose = r.true_body_pose()
+        self._from = np.array([pose[0, 3], pose[1, 3], np.arctan2(pose[1, 0], pose[0, 0])])
+        dyaw = (goal.yaw - self._from[2] + np.pi) % (2 * np.pi) - np.pi
+        self._to = np.array([gx, gy, self._from[2] + dyaw])
+        dist = float(np.hypot(*(self._to[:2] - self._from[:2])))
+        speed = max(1e-3, min(goal.max_speed_m_s, 0.5))
+        self._duration = max(dist / speed, abs(dyaw) / self.yaw_rate, 1e-6)
+        self._t0, self._goal, self._phase = t, goal, "move"
+        self._joints = r.joint_positions()
+        self._status = WalkStatus(WalkState.RUNNING, distance_to_goal_m=dist)
+        log.info("walk to (%.2f, %.2f, %.2f) odom: %.2f m in %.1f s", goal.x, goal.y, goal.yaw, dist,
+                 self._duration)
+
+    def cancel(self, reason: str) -> None:
+        if self._status.state is WalkState.RUNNING:
+            self._finish(WalkState.FAILED, reason)
+
+    def tick(self, t: float) -> None:
+        if self._goal is None or self._status.state is not WalkState.RUNNING:
+            return
+        if t - self._t0 > self._goal.timeout_s:
+            self._finish(WalkState.FAILED, f"timeout after {self._goal.timeout_s:.1f} s")
+            return
+        if self._phase == "move":
+            s = min(1.0, (t - self._t0) / self._duration)
+            self._to[:2] = self._goal_in_world()  # the planner tracks the goal in (drifting) odom
+            x, y, yaw = self._from + s * (self._to - self._from)
+            try:
+                self.place(float(x), float(y), float(yaw))
+            except Blocked as e:
+                self._finish(WalkState.FAILED, f"blocked by an obstacle: {e}")
+                return
+            self._status = WalkStatus(WalkState.RUNNING, distance_to_goal_m=self._distance())
+            if s >= 1.0:
+                self._phase, self._settle_t0 = "settle", t
+        elif self._phase == "settle" and t - self._settle_t0 >= self.settle_s:
+            self._finish(WalkState.DONE)
+
+    # ------------------------------------------------------------------ placement
+    def terrain_height(self, x: float, y: float, z_top: float) -> tuple[float, int]:
+        """(height, geom id) of the first non-robot surface below (x, y) from ``z_top``."""
+        geomid = np.array([-1], dtype=np.int32)
+        d = mujoco.mj_ray(self.model, self.data, np.array([x, y, z_top]), np.array([0.0, 0.0, -1.0]),
+                          self._geomgroup, 1, -1, geomid)
+        if d < 0:
+            raise Blocked(f"no ground below ({x:.2f}, {y:.2f})")
+        return z_top - float(d), int(geomid[0])
+
+    def _is_terrain(self, geom: int) -> bool:
+        return int(self.model.body_weldid[self.model.geom_bodyid[geom]]) == 0
+
+    def _foot_spot(self, x: float, y: float, ux: float, uy: float, z_top: float,
+                   allow_objects: bool = False) -> FloatArray:
+        """Foot sphere centre near (x, y), shifted along (ux, uy) off height steps."""
+        for shift in SHIFTS_M:
+            px, py = x + shift * ux, y + shift * uy
+            h, g = self.terrain_height(px, py, z_top)
+            if not allow_objects and not self._is_terrain(g):
+                raise Blocked(f"foot target on {mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, g)}")
+            hs = [self.terrain_height(px + s * ux, py + s * uy, z_top)[0] for s in (-EDGE_MARGIN_M,
+                                                                                    EDGE_MARGIN_M)]
+            if max(abs(hs[0] - h), abs(hs[1] - h)) < FLAT_TOL_M:
+                return np.array([px, py, h + FOOT_RADIUS_M])
+        return np.array([x, y, self.terrain_height(x, y, z_top)[0] + FOOT_RADIUS_M])
+
+    def stance(self, x: float, y: float, yaw: float, feet_xy: FloatArray | None = None,
+               allow_objects: bool = False) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(body centre, quaternion, joints) of a four-foot stance at (x, y, yaw).
+
+        Feet go below their nominal standing spots (or ``feet_xy``), on the terrain and off tread
+        edges; the body sits at the standing height above the mean foot height, pitched with the
+        terrain. Raises Blocked when a foot lands on an object or cannot reach."""
+        r = self.robot
+        c, s = np.cos(yaw), np.sin(yaw)
+        rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+        z_top = float(self.data.qpos[r._rq + 2]) + 1.5
+        feet = np.empty((4, 3))
+        for leg, p in enumerate(self._nominal_feet):
+            if feet_xy is None:
+                fx, fy = (np.array([x, y, 0.0]) + rz @ p)[:2]
+            else:
+                fx, fy = feet_xy[leg]
+            feet[leg] = self._foot_spot(float(fx), float(fy), c, s, z_top, allow_objects)
+        front, hind = feet[:2, 2].mean(), feet[2:, 2].mean()
+        span = float(self._nominal_feet[:2, 0].mean() - self._nominal_feet[2:, 0].mean())
+        pitch = float(np.clip(-np.arctan2(front - hind, span), -MAX_PITCH_RAD, MAX_PITCH_RAD))
+        quat = _quat_yaw_pitch(yaw, pitch)
+        rot9 = np.zeros(9)
+        mujoco.mju_quat2Mat(rot9, quat)
+        rot = rot9.reshape(3, 3)
+        centre = np.array([x, y, feet[:, 2].mean() - FOOT_RADIUS_M + self._height])
+        joints = self._joints.copy()
+        for leg in range(4):
+            target_body = rot.T @ (feet[leg] - centre)
+            sol, err = r.rb.leg_ik(leg, target_body, joints)
+            sol = np.clip(sol, r.q_lower[3 * leg: 3 * leg + 3], r.q_upper[3 * leg: 3 * leg + 3])
+            joints[3 * leg: 3 * leg + 3] = sol
+            if err > 0.01:
+                raise Blocked(f"leg {leg} cannot reach the terrain (IK error {err:.3f} m)")
+        return centre, quat, joints
+
+    def home_from_feet(self) -> FloatArray:
+        """Standing joints consistent with where the feet are now (body re-centred over them).
+
+        Used by stand / safe stop after joint control: holding stale joint angles with moved feet
+        makes the four-leg stance teeter like a table with one short leg."""
+        r = self.robot
+        pose = r.true_body_pose()
+        yaw = float(np.arctan2(pose[1, 0], pose[0, 0]))
+        feet_xy = np.array([self.data.site_xpos[i][:2] for i in self._foot_sites])
+        c, s = np.cos(yaw), np.sin(yaw)
+        offset = np.array([[c, -s], [s, c]]) @ self._nominal_feet[:, :2].mean(axis=0)
+        x, y = feet_xy.mean(axis=0) - offset
+        self._joints = r.joint_positions()
+        try:
+            return self.stance(float(x), float(y), yaw, feet_xy, allow_objects=True)[2]
+        except Blocked as e:
+            log.warning("no consistent stance from the current feet (%s); keeping the last pose", e)
+            return r.standing.home.copy()
+
+    def place(self, x: float, y: float, yaw: float) -> None:
+        """Put the standing robot at (x, y, yaw) with its feet on the terrain (raises Blocked)."""
+        r = self.robot
+        centre, quat, joints = self.stance(x, y, yaw)
+        saved = self.data.qpos.copy()
+        self._set(centre, quat, joints)
+        hit = self._touching_object()
+        if hit:
+            self.data.qpos[:] = saved
+            mujoco.mj_forward(self.model, self.data)
+            raise Blocked(f"robot touches {hit}")
+        self._joints = joints
+        r.set_home(joints)
+
+    def _set(self, centre: FloatArray, quat: FloatArray, joints: FloatArray) -> None:
+        r = self.robot
+        self.data.qpos[r._rq: r._rq + 3] = centre
+        self.data.qpos[r._rq + 3: r._rq + 7] = quat
+        self.data.qpos[r._qadr] = joints
+        self.data.qvel[r._rv: r._rv + 6] = 0.0
+        self.data.qvel[r._dadr] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def _touching_object(self) -> str:
+        """Name of a movable (non-terrain, non-robot) body in contact with the robot, or ''."""
+        m, d = self.model, self.data
+        for i in range(d.ncon):
+            b1, b2 = (int(m.geom_bodyid[g]) for g in d.contact.geom[i])
+            for a, b in ((b1, b2), (b2, b1)):
+                if a in self._robot_bodies and b not in self._robot_bodies and m.body_weldid[b] != 0:
+                    return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or f"body {b}"
+        return ""
+
+    def _goal_in_world(self) -> FloatArray:
+        assert self._goal is not None
+        world_T_odom = np.linalg.inv(self.robot.odom_T_world())
+        return (world_T_odom @ np.array([self._goal.x, self._goal.y, 0.0, 1.0]))[:2]
+
+    # ------------------------------------------------------------------ end
+    def _distance(self) -> float:
+        if self._goal is None:
+            return float("nan")
+        pose = self.robot.odom_T_world() @ self.robot.true_body_pose()
+        return float(np.hypot(pose[0, 3] - self._goal.x, pose[1, 3] - self._goal.y))
+
+    def _finish(self, state: WalkState, reason: str = "") -> None:
+        self._status = WalkStatus(state, reason, self._distance())
+        self._phase = "idle"
+        if state is WalkState.FAILED:
+            log.warning("walk failed: %s", reason)
+        self.robot.finish_walk(self._status)

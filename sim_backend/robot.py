@@ -1,0 +1,292 @@
+"""SimRobot: hal ``Robot`` over the MuJoCo Spot — servo law in actuators, odometry, watchdog."""
+
+from __future__ import annotations
+
+import enum
+import logging
+
+import mujoco
+import numpy as np
+
+from hal.errors import CommandRejectedError, NotConnectedError, SafetyStopError
+from hal.lifecycle import ContextLifecycle
+from hal.types import (
+    NUM_JOINTS,
+    BodyState,
+    FloatArray,
+    JointCommand,
+    JointState,
+    RobotState,
+    WalkGoal,
+    WalkState,
+    WalkStatus,
+)
+from pedipush.config import RobotConfig, SimConfig
+from pedipush.control.rigid_body import RigidBodyModel
+from sim_backend import names
+from sim_backend.locomotion import KinematicWalker
+from sim_backend.spot_model import SPOT_XML, actuator_ids, joint_dof_adr, joint_qpos_adr, root_adr
+from sim_backend.standing import StandingController
+from sim_backend.world import Controller, SimWorld
+
+log = logging.getLogger(__name__)
+
+STAND_KD_SCALE = 5.0
+
+
+class Mode(enum.Enum):
+    STAND = "stand"  # built-in standing controller (also the safe stop)
+    JOINT = "joint"  # user joint-level commands
+    WALK = "walk"  # built-in locomotion stand-in
+
+
+class SimRobot(ContextLifecycle):
+    """Spot in MuJoCo behind the hal ``Robot`` protocol.
+
+    Joint commands set the MuJoCo actuators (gain 1, bias (0, −kp, −kd), ctrl = kp q* + kd q̇* +
+    τ_ff) when they are sent; physics integrates the servo law at every step (damping implicitly).
+    An internal controller at ``internal_rate_hz`` updates the knee force range from the
+    torque–angle table, the odometry, the watchdog, and runs the standing / walking controllers.
+    """
+
+    def __init__(self, world: SimWorld, robot_cfg: RobotConfig, sim_cfg: SimConfig,
+                 odometry_drift_m_per_m: float, rng: np.random.Generator,
+                 internal_rate_hz: float = 50.0, rigid_body: RigidBodyModel | None = None) -> None:
+        self.world, self.cfg, self.sim_cfg, self.rng = world, robot_cfg, sim_cfg, rng
+        self.model, self.data = world.model, world.data
+        self.rb = rigid_body or RigidBodyModel(SPOT_XML)
+        self.internal_rate_hz = internal_rate_hz
+        m = self.model
+        self._act = actuator_ids(m)
+        self._qadr = joint_qpos_adr(m)
+        self._dadr = joint_dof_adr(m)
+        self._rq, self._rv = root_adr(m)
+        self._knee_act = self._act[2::3]
+        self._knee_q = self._qadr[2::3]
+        self._foot_geoms = np.array([world.geom_id(g) for g in names.FOOT_GEOMS])
+        self._base = world.body_id(names.ROBOT_ROOT_BODY)
+        lim = robot_cfg.joint_limits
+        self.q_lower = np.array([lim.hx.lower, lim.hy.lower, lim.kn.lower] * 4)
+        self.q_upper = np.array([lim.hx.upper, lim.hy.upper, lim.kn.upper] * 4)
+        self._hip_tau = np.array([robot_cfg.torque_limits["hx"], robot_cfg.torque_limits["hy"]])
+        table = np.array(robot_cfg.knee_torque_table, dtype=np.float64)
+        self._knee_angles, self._knee_tau = table[:, 0], table[:, 1]
+        self.kp_default = np.array(robot_cfg.kp.per_joint())
+        self.kd_default = np.array(robot_cfg.kd.per_joint())
+        #: The built-in stand damps harder than the configured joint gains (a lateral sway that
+        #: rings for seconds at ×1 settles in ≈ 1 s at ×5); stable because MuJoCo integrates
+        #: the actuator damping implicitly.
+        self.kd_stand = STAND_KD_SCALE * self.kd_default
+        # odometry: drift grows with the true walked path length along a fixed random direction
+        self.drift_m_per_m = float(odometry_drift_m_per_m)
+        ang = float(rng.uniform(0.0, 2 * np.pi))
+        self._drift_dir = np.array([np.cos(ang), np.sin(ang), 0.0])
+        self.path_length_m = 0.0
+        self._last_xy = self.data.qpos[self._rq: self._rq + 2].copy()
+        self._odom_T_world = np.eye(4)
+        self.standing = StandingController(self.rb)
+        self.mode = Mode.STAND
+        self.connected = False
+        self._controller: Controller | None = None
+        self._last_cmd_s = 0.0
+        self._pending_stop: str | None = None
+        self.last_sent: JointCommand | None = None
+        self.walker = KinematicWalker(self)
+        self._hold_current(ramp=False)
+
+    # ------------------------------------------------------------------ lifecycle
+    def connect(self) -> None:
+        if not self.connected:
+            self._controller = self.world.add_controller(self._tick, self.internal_rate_hz, "sim_robot")
+            self.connected = True
+
+    def disconnect(self) -> None:
+        if self._controller is not None:
+            self._controller.remove()
+            self._controller = None
+        self.connected = False
+
+    def _require(self) -> None:
+        if not self.connected:
+            raise NotConnectedError("sim robot is not connected (call connect())")
+
+    # ------------------------------------------------------------------ true state helpers
+    def joint_positions(self) -> FloatArray:
+        return self.data.qpos[self._qadr].copy()
+
+    def joint_velocities(self) -> FloatArray:
+        return self.data.qvel[self._dadr].copy()
+
+    def pin_state(self) -> tuple[FloatArray, FloatArray]:
+        """True (q, v) in pinocchio conventions."""
+        qpos = np.concatenate([self.data.qpos[self._rq: self._rq + 7], self.joint_positions()])
+        qvel = np.concatenate([self.data.qvel[self._rv: self._rv + 6], self.joint_velocities()])
+        return self.rb.from_mujoco(qpos, qvel)
+
+    def true_body_pose(self) -> FloatArray:
+        """4x4 world_T_body (ground truth)."""
+        t = np.eye(4)
+        t[:3, :3] = self.data.xmat[self._base].reshape(3, 3)
+        t[:3, 3] = self.data.xpos[self._base]
+        return t
+
+    def odom_T_world(self) -> FloatArray:
+        """4x4 transform from the true world to the robot's drifted odometry frame."""
+        return self._odom_T_world.copy()
+
+    def foot_contacts(self) -> tuple[bool, bool, bool, bool]:
+        """Foot sphere in contact with anything (MuJoCo contacts), legs fl, fr, hl, hr."""
+        n = self.data.ncon
+        if n == 0:
+            return (False, False, False, False)
+        pairs = self.data.contact.geom[:n].ravel()
+        hit = (pairs[:, None] == self._foot_geoms[None, :]).any(axis=0)
+        return (bool(hit[0]), bool(hit[1]), bool(hit[2]), bool(hit[3]))
+
+    def knee_torque_limit(self, knee_q: FloatArray) -> FloatArray:
+        return np.interp(knee_q, self._knee_angles, self._knee_tau)
+
+    def torque_limits(self) -> FloatArray:
+        """(12,) current torque limits (knee from the table at the current knee angle)."""
+        lim = np.empty(NUM_JOINTS)
+        lim[0::3], lim[1::3] = self._hip_tau[0], self._hip_tau[1]
+        lim[2::3] = self.knee_torque_limit(self.data.qpos[self._knee_q])
+        return lim
+
+    # ------------------------------------------------------------------ actuators
+    def _apply(self, position: FloatArray, velocity: FloatArray, load: FloatArray,
+               kp: FloatArray, kd: FloatArray) -> None:
+        """Set the servo law in the actuators (takes effect from the next physics step)."""
+        self.model.actuator_biasprm[self._act, 1] = -kp
+        self.model.actuator_biasprm[self._act, 2] = -kd
+        self.data.ctrl[self._act] = kp * position + kd * velocity + load
+        self._update_knee_limits()
+
+    def _update_knee_limits(self) -> None:
+        lim = self.knee_torque_limit(self.data.qpos[self._knee_q])
+        self.model.actuator_forcerange[self._knee_act, 0] = -lim
+        self.model.actuator_forcerange[self._knee_act, 1] = lim
+
+    def _hold_current(self, ramp: bool = True, home: FloatArray | None = None) -> None:
+        """Switch to the standing controller, ramping from the current joints to ``home``."""
+        q = self.joint_positions()
+        self.standing.ramp_s = 0.5 if ramp else 0.0
+        self.standing.start(q if home is None else home, q, self.world.time_s)
+        self.mode = Mode.STAND
+        self._stand_tick(self.world.time_s)
+
+    def _stand_tick(self, t: float) -> None:
+        q, _ = self.pin_state()
+        target, tau_ff = self.standing.command(q, t)
+        zero = np.zeros(NUM_JOINTS)
+        self._apply(target, zero, tau_ff, self.kp_default, self.kd_stand)
+
+    # ------------------------------------------------------------------ internal controller
+    def _tick(self, t: float) -> None:
+        self._update_odometry()
+        if self.mode is Mode.JOINT:
+            if t - self._last_cmd_s > self.cfg.watchdog_s:
+                log.warning("joint command watchdog expired after %.3f s: safe stop", t - self._last_cmd_s)
+                self._pending_stop = "watchdog"
+                self.safe_stop()
+            else:
+                self._update_knee_limits()
+        elif self.mode is Mode.WALK:
+            self.walker.tick(t)
+            if self.mode is Mode.WALK:
+                self._stand_tick(t)
+        else:
+            self._stand_tick(t)
+
+    def _update_odometry(self) -> None:
+        xy = self.data.qpos[self._rq: self._rq + 2]
+        self.path_length_m += float(np.hypot(*(xy - self._last_xy)))
+        self._last_xy = xy.copy()
+        self._odom_T_world[:3, 3] = self.drift_m_per_m * self.path_length_m * self._drift_dir
+
+    # ------------------------------------------------------------------ hal Robot
+    def read_state(self) -> RobotState:
+        self._require()
+        if self._pending_stop is not None:
+            reason, self._pending_stop = self._pending_stop, None
+            raise SafetyStopError(f"robot safe-stopped ({reason}); standing", reason=reason)
+        enc = self.sim_cfg.encoder_noise_rad
+        q = self.joint_positions() + self.rng.normal(0.0, enc, NUM_JOINTS)
+        qd = self.joint_velocities() + self.rng.normal(0.0, enc * 333.0, NUM_JOINTS)
+        load = self.data.actuator_force[self._act] + self.rng.normal(
+            0.0, self.sim_cfg.joint_torque_noise_nm, NUM_JOINTS)
+        ow = self._odom_T_world
+        pose = ow @ self.true_body_pose()
+        r_wb = pose[:3, :3]
+        lin = ow[:3, :3] @ self.data.qvel[self._rv: self._rv + 3]
+        ang = r_wb @ self.data.qvel[self._rv + 3: self._rv + 6]
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(r_wb).ravel())
+        body = BodyState(pose[:3, 3], quat, lin, ang)
+        return RobotState(self.world.time_s, JointState(q, qd, load), body, self.foot_contacts())
+
+    def clamp_command(self, cmd: JointCommand) -> JointCommand:
+        """The command after clamping to joint and torque limits (what would be sent)."""
+        tau = self.torque_limits()
+        return JointCommand(
+            position=np.clip(cmd.position, self.q_lower, self.q_upper),
+            velocity=np.asarray(cmd.velocity),
+            load=np.clip(cmd.load, -tau, tau),
+            kp=np.clip(cmd.kp, 0.0, None),
+            kd=np.clip(cmd.kd, 0.0, None),
+            stamp_s=self.world.time_s,
+        )
+
+    def send_joint_command(self, cmd: JointCommand) -> JointCommand:
+        self._require()
+        if self.mode is not Mode.JOINT:
+            raise CommandRejectedError("not in joint control", "INACTIVE")
+        if not cmd.is_finite():
+            raise CommandRejectedError("non-finite joint command", "INVALID_REQUEST")
+        sent = self.clamp_command(cmd)
+        self._apply(sent.position, sent.velocity, sent.load, sent.kp, sent.kd)
+        self._last_cmd_s = self.world.time_s
+        self.last_sent = sent
+        return sent
+
+    def enter_joint_control(self) -> None:
+        self._require()
+        if self.mode is Mode.WALK:
+            raise CommandRejectedError("cannot enter joint control while walking", "BUSY")
+        self.mode = Mode.JOINT
+        self._last_cmd_s = self.world.time_s  # the current stand command stays until the first one
+
+    def exit_joint_control(self) -> None:
+        if self.mode is Mode.JOINT:
+            self._hold_current(ramp=True, home=self.walker.home_from_feet())
+
+    def stand(self) -> None:
+        """Built-in stand: ramp (0.5 s) to a four-leg stance over the feet, PD + feed-forward."""
+        self._require()
+        if self.mode is Mode.WALK:
+            self.walker.cancel("stand requested")
+        self._hold_current(ramp=True, home=self.walker.home_from_feet())
+
+    def start_walk(self, goal: WalkGoal) -> None:
+        self._require()
+        if self.mode is Mode.JOINT:
+            raise CommandRejectedError("cannot walk in joint control; exit it first", "BUSY")
+        self.mode = Mode.WALK
+        self.walker.start(goal, self.world.time_s)
+
+    def walk_status(self) -> WalkStatus:
+        return self.walker.status()
+
+    def safe_stop(self) -> None:
+        if self.mode is Mode.WALK:
+            self.walker.cancel("safe stop")
+        self._hold_current(ramp=True, home=self.walker.home_from_feet())
+
+    # ------------------------------------------------------------------ used by the walker
+    def set_home(self, home: FloatArray) -> None:
+        """Standing pose the built-in stand returns to (set by the walker after each move)."""
+        self.standing.start(home, home, self.world.time_s)
+
+    def finish_walk(self, status: WalkStatus) -> None:
+        if status.state in (WalkState.DONE, WalkState.FAILED):
+            self.mode = Mode.STAND
