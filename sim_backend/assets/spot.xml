@@ -61,7 +61,11 @@
     <body name="body" childclass="spot">
       <freejoint name="root"/>
       <inertial pos="0 0 0" mass="21.2148" diaginertia="0.15911 1.30472 1.34891"/>
-      <geom name="body_box" type="box" size="0.42 0.12 0.09"/>
+      <!-- Body 0.84 m long; its front 9 cm are a lower "nose" (top at the body's mid-height),
+           like Spot's sloped front, so a ZED on the documented default mount (0.35, 0, 0.10,
+           pitched 0.35 rad down) sees the ground ahead instead of the body's own top. -->
+      <geom name="body_box" type="box" size="0.375 0.12 0.09" pos="-0.045 0 0"/>
+      <geom name="body_nose" type="box" size="0.045 0.12 0.045" pos="0.375 0 -0.045"/>
 
       <!-- front left -->
       <body name="fl_hip" pos="0.29785 0.055 0">

@@ -1,0 +1,58 @@
+"""The ``sim`` backend: scene → MuJoCo world, SimRobot, simulated ZED and the lockstep clock."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hal.registry import Backend
+from pedipush.config import PedipushConfig, load_scene
+from pedipush.scene import Scene
+from sim_backend.camera import SimZedCamera
+from sim_backend.clock import SimClock
+from sim_backend.robot import SimRobot
+from sim_backend.scene_builder import BuiltScene, build_scene
+from sim_backend.truth import SceneTruth
+from sim_backend.world import SimWorld
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class SimHandle:
+    """Ground-truth access for evaluation and tests (product code never touches it)."""
+
+    world: SimWorld
+    truth: SceneTruth
+    built: BuiltScene
+    robot: SimRobot
+    camera: SimZedCamera
+    scene: Scene
+
+
+def open_sim_backend(config: PedipushConfig, scene: Scene | None = None, **camera_kw: Any) -> Backend:
+    """Build the scene of ``config.sim`` (or ``scene``) and return the connected backend.
+
+    Random streams are independent and seeded from the trial seed (scene seed or
+    ``sim.seed``, plus ``sim.trial``): one for the robot (odometry drift, sensor noise), one
+    for the camera. ``camera_kw`` goes to :class:`SimZedCamera` (e.g. ``always_on=True``).
+    """
+    sim = config.sim
+    scene = scene if scene is not None else load_scene(sim.scene)
+    built = build_scene(scene, trial=sim.trial, timestep_s=sim.timestep_s, seed=sim.seed)
+    world = SimWorld(built.model, built.data)
+    seq = np.random.SeedSequence([built.truth.seed + sim.trial, 0x5EED])
+    robot_rng, camera_rng = (np.random.default_rng(s) for s in seq.spawn(2))
+    robot = SimRobot(world, config.robot, sim, scene.randomize.odometry_drift_m_per_m, robot_rng)
+    camera = SimZedCamera(world, scene.camera, robot, camera_rng, sim.camera_rate_hz, **camera_kw)
+    robot.connect()
+    camera.connect()
+    handle = SimHandle(world=world, truth=built.truth, built=built, robot=robot, camera=camera,
+                       scene=scene)
+    backend = Backend("sim", robot, camera, SimClock(world), handle=handle)
+    backend._closers.extend([robot.disconnect, camera.disconnect])
+    log.info("sim backend: scene %s trial %d seed %d", scene.name, sim.trial, built.truth.seed)
+    return backend

@@ -1,0 +1,270 @@
+"""State of the fake Spot (clock, lease, E-Stop, power, commands, faults) and its plant thread."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hal.errors import BackendError
+from hal.registry import Backend
+from hal.types import NUM_JOINTS, JointCommand, RobotState, WalkGoal, WalkState, WalkStatus
+
+log = logging.getLogger(__name__)
+
+DEFAULT_SKEW_S = 7.25  # robot clock = local clock + skew (so a missing conversion shows)
+
+
+@dataclass
+class Faults:
+    """Fault injection knobs; tests flip them while a client is connected."""
+
+    drop_joint_stream: bool = False  # abort the joint stream RPC (UNAVAILABLE)
+    joint_stream_delay_s: float = 0.0  # hold each joint message this long before handling it
+    time_sync_broken: bool = False  # time-sync answers MORE_SAMPLES_NEEDED; commands rejected
+    stall_state_stream: bool = False  # the state stream stops sending (connection kept)
+    reject_next_command: str = ""  # the next RobotCommand fails with this status name
+    joint_control_licensed: bool = True
+
+
+@dataclass
+class JointStreamStats:
+    """What the joint stream received (counted at the robot)."""
+
+    messages: int = 0
+    applied: int = 0
+    expired: int = 0
+    invalid: int = 0
+    while_unsynced: int = 0
+    streams: int = 0
+    last_key: int = 0
+    last_received_robot_s: float = 0.0
+    receive_times_local_s: list[float] = field(default_factory=list, repr=False)
+
+
+@dataclass
+class CommandRecord:
+    kind: str  # "stand", "stop", "se2", "joint", "sit", "safe_power_off"
+    issued_local_s: float
+    goal: WalkGoal | None = None
+    status: str = "processing"  # processing / done / failed
+    walk: WalkStatus | None = None
+
+
+class FakeSpotCore:
+    """Everything the services share, behind one lock. Times are robot-clock seconds."""
+
+    def __init__(self, plant: Backend, skew_s: float = DEFAULT_SKEW_S, plant_rate_hz: float = 500.0,
+                 serial: str = "fake-spot-0001", software_version: str = "5.2.0") -> None:
+        self.plant = plant
+        self.skew_s = skew_s
+        self.serial, self.software_version = serial, software_version
+        self.faults = Faults()
+        self.stats = JointStreamStats()
+        self.lock = threading.RLock()
+        self.events: list[tuple[float, str]] = []  # (local time, text)
+        # lease
+        self.lease_epoch = "fake-epoch-1"
+        self.lease_root = 1
+        self.lease_owner = ""  # client name, "" = available
+        # E-Stop
+        self.estop_config_id = "cfg-1"
+        self.estop_endpoints: dict[str, dict[str, object]] = {}  # unique_id -> info
+        self.estop_triggered = ""  # reason text when a fault tripped it
+        self.motors_on = False
+        # time sync
+        self.clock_ids: set[str] = set()
+        # commands
+        self._next_id = 1
+        self.commands: dict[int, CommandRecord] = {}
+        self.active_id = 0
+        self.joint_active = False
+        self.joint_target: JointCommand | None = None
+        self.joint_end_robot_s = 0.0
+        self.joint_gains: tuple[np.ndarray, np.ndarray] | None = None
+        self.state: RobotState = plant.robot.read_state()
+        self.state_robot_s = self.robot_now_s()
+        self._t0 = time.monotonic()
+        self._clock0 = plant.clock.now_s()
+        self._stop = threading.Event()
+        self._period = 1.0 / plant_rate_hz
+        self._thread = threading.Thread(target=self._plant_loop, name="fake-spot-plant", daemon=True)
+
+    # ------------------------------------------------------------------ clocks
+    def robot_now_s(self) -> float:
+        return time.time() + self.skew_s
+
+    def event(self, text: str) -> None:
+        with self.lock:
+            self.events.append((time.monotonic(), text))
+        log.info("fake spot: %s", text)
+
+    def events_matching(self, prefix: str) -> list[tuple[float, str]]:
+        with self.lock:
+            return [e for e in self.events if e[1].startswith(prefix)]
+
+    # ------------------------------------------------------------------ lease
+    def lease_sequence(self) -> list[int]:
+        return [self.lease_root, 0]
+
+    def lease_check(self, epoch: str, sequence: list[int], resource: str) -> str:
+        """LeaseUseResult status name for an incoming lease."""
+        with self.lock:
+            if resource != "body":
+                return "STATUS_UNMANAGED"
+            if epoch != self.lease_epoch:
+                return "STATUS_WRONG_EPOCH"
+            if not sequence or not self.lease_owner:
+                return "STATUS_INVALID_LEASE" if not sequence else "STATUS_REVOKED"
+            if sequence[0] < self.lease_root:
+                return "STATUS_OLDER"
+            return "STATUS_OK"
+
+    def revoke_lease(self, new_owner: str = "tablet") -> None:
+        """Another client takes the lease: the robot stops what it was doing and stands."""
+        with self.lock:
+            self.lease_root += 1
+            self.lease_owner = new_owner
+            self._end_joint("lease revoked")
+            self._robot_stand()
+        self.event(f"lease revoked (taken by {new_owner})")
+
+    # ------------------------------------------------------------------ E-Stop / power
+    def estop_level(self) -> str:
+        with self.lock:
+            if self.estop_triggered:
+                return "ESTOP_LEVEL_CUT"
+            if not self.estop_endpoints:
+                return "ESTOP_LEVEL_CUT"  # no endpoint registered: motors cannot be powered
+            now = time.monotonic()
+            for info in self.estop_endpoints.values():
+                if info["level"] != "ESTOP_LEVEL_NONE":
+                    return str(info["level"])
+                if now - float(info["last_checkin"]) > float(info["timeout_s"]):  # type: ignore[arg-type]
+                    return "ESTOP_LEVEL_CUT"
+            return "ESTOP_LEVEL_NONE"
+
+    def trigger_estop(self, reason: str = "operator pressed E-Stop") -> None:
+        with self.lock:
+            self.estop_triggered = reason
+        self.event(f"estop triggered: {reason}")
+        self._check_estop()
+
+    def release_estop(self) -> None:
+        with self.lock:
+            self.estop_triggered = ""
+
+    def _check_estop(self) -> None:
+        with self.lock:
+            if self.motors_on and self.estop_level() != "ESTOP_LEVEL_NONE":
+                self.motors_on = False
+                self._end_joint("estopped")
+                self.plant.robot.safe_stop()
+                self.active_id = 0
+                self.event("motors cut by E-Stop")
+
+    # ------------------------------------------------------------------ commands
+    def new_command(self, kind: str, goal: WalkGoal | None = None) -> int:
+        """Register a mobility / full-body command and start it on the plant (lock held)."""
+        with self.lock:
+            cid = self._next_id
+            self._next_id += 1
+            rec = CommandRecord(kind, time.monotonic(), goal)
+            self.commands[cid] = rec
+            self.active_id = cid
+            robot = self.plant.robot
+            if kind == "joint":
+                self.joint_active = True
+                self.joint_target = None
+                self.joint_gains = None
+                robot.enter_joint_control()
+            else:
+                self._end_joint(f"superseded by {kind}")
+                if kind in ("stand", "stop"):
+                    self._robot_stand()
+                    rec.status = "done"
+                elif kind in ("sit", "safe_power_off"):
+                    robot.safe_stop()
+                    rec.status = "done"
+                    if kind == "safe_power_off":
+                        self.motors_on = False
+                elif kind == "se2" and goal is not None:
+                    robot.start_walk(goal)
+            self.event(f"command {cid} {kind}")
+            return cid
+
+    def _robot_stand(self) -> None:
+        robot = self.plant.robot
+        robot.exit_joint_control()
+        robot.stand()
+
+    def _end_joint(self, why: str) -> None:
+        if self.joint_active:
+            self.joint_active = False
+            self.joint_target = None
+            self.plant.robot.exit_joint_control()
+            self.event(f"joint control ended: {why}")
+
+    def accept_joint(self, cmd: JointCommand, end_robot_s: float, key: int) -> None:
+        with self.lock:
+            self.joint_target = cmd
+            self.joint_end_robot_s = end_robot_s
+            self.stats.applied += 1
+            self.stats.last_key = key
+            self.stats.last_received_robot_s = self.robot_now_s()
+
+    # ------------------------------------------------------------------ plant thread
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+
+    def _plant_loop(self) -> None:
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            try:
+                self.step()
+            except BackendError as e:  # the plant's own safety (watchdog) fired
+                self.event(f"plant safety: {e}")
+                with self.lock:
+                    self.joint_active = False
+            next_t += self._period
+            delay = next_t - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                next_t = time.monotonic()
+
+    def step(self) -> None:
+        """One plant tick: follow wall time, apply the joint target, refresh state and walks."""
+        with self.lock:
+            self._check_estop()
+            self.plant.clock.sleep_until(self._clock0 + (time.monotonic() - self._t0))
+            robot = self.plant.robot
+            if self.joint_active and self.joint_target is not None:
+                if self.robot_now_s() > self.joint_end_robot_s:
+                    self.event("joint command end_time passed: robot holds by standing")
+                    self._end_joint("command expired")
+                    self._robot_stand()
+                else:
+                    robot.send_joint_command(self.joint_target)
+            rec = self.commands.get(self.active_id)
+            if rec is not None and rec.kind == "se2" and rec.status == "processing":
+                rec.walk = robot.walk_status()
+                if rec.walk.state == WalkState.DONE:
+                    rec.status = "done"
+                elif rec.walk.state == WalkState.FAILED:
+                    rec.status = "failed"
+            self.state = robot.read_state()
+            self.state_robot_s = self.robot_now_s()
+
+
+def zero_joint_command() -> JointCommand:
+    z = np.zeros(NUM_JOINTS)
+    return JointCommand(z, z, z, z, z)

@@ -1,0 +1,135 @@
+"""The fake Spot gRPC server: every service on one TLS port on 127.0.0.1, backed by a hal plant."""
+
+from __future__ import annotations
+
+import logging
+import tempfile
+from concurrent import futures
+from dataclasses import dataclass
+from pathlib import Path
+
+import grpc
+from bosdyn.api import (
+    auth_service_pb2_grpc,
+    directory_service_pb2_grpc,
+    estop_service_pb2_grpc,
+    image_service_pb2_grpc,
+    lease_service_pb2_grpc,
+    license_service_pb2_grpc,
+    power_service_pb2_grpc,
+    robot_command_service_pb2_grpc,
+    robot_id_service_pb2_grpc,
+    robot_state_service_pb2_grpc,
+    time_sync_service_pb2_grpc,
+)
+
+from hal.registry import Backend
+from sim_backend.fake_spot import command, images, services
+from sim_backend.fake_spot.certs import generate_tls
+from sim_backend.fake_spot.core import DEFAULT_SKEW_S, FakeSpotCore
+
+log = logging.getLogger(__name__)
+
+DEFAULT_USERNAME = "pedipush"
+
+
+@dataclass(frozen=True)
+class FakeSpotAddress:
+    host: str
+    port: int
+    ca_path: Path
+
+
+class FakeSpotServer:
+    """Start with ``start()`` (or ``with``); ``core`` holds the state and the fault knobs."""
+
+    def __init__(self, plant: Backend, password: str, username: str = DEFAULT_USERNAME,
+                 port: int = 0, skew_s: float = DEFAULT_SKEW_S, cast: images.RayCaster | None = None,
+                 cert_dir: Path | None = None, state_rate_hz: float = 333.0) -> None:
+        self.core = FakeSpotCore(plant, skew_s=skew_s)
+        self._tls = generate_tls()
+        self._cert_dir = cert_dir
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        self._port_req = port
+        self.address: FakeSpotAddress | None = None
+        self._server = grpc.server(futures.ThreadPoolExecutor(max_workers=24,
+                                                              thread_name_prefix="fake-spot"))
+        c = self.core
+        s = self._server
+        auth_service_pb2_grpc.add_AuthServiceServicer_to_server(services.Auth(c, username, password), s)
+        directory_service_pb2_grpc.add_DirectoryServiceServicer_to_server(services.Directory(c), s)
+        time_sync_service_pb2_grpc.add_TimeSyncServiceServicer_to_server(services.TimeSync(c), s)
+        lease_service_pb2_grpc.add_LeaseServiceServicer_to_server(services.Lease(c), s)
+        estop_service_pb2_grpc.add_EstopServiceServicer_to_server(services.Estop(c), s)
+        power_service_pb2_grpc.add_PowerServiceServicer_to_server(services.Power(c), s)
+        robot_id_service_pb2_grpc.add_RobotIdServiceServicer_to_server(services.RobotId(c), s)
+        license_service_pb2_grpc.add_LicenseServiceServicer_to_server(services.License(c), s)
+        robot_state_service_pb2_grpc.add_RobotStateServiceServicer_to_server(
+            services.RobotStateSvc(c), s)
+        robot_state_service_pb2_grpc.add_RobotStateStreamingServiceServicer_to_server(
+            services.RobotStateStreaming(c, state_rate_hz), s)
+        robot_command_service_pb2_grpc.add_RobotCommandServiceServicer_to_server(
+            command.RobotCommand(c), s)
+        robot_command_service_pb2_grpc.add_RobotCommandStreamingServiceServicer_to_server(
+            command.RobotCommandStreaming(c), s)
+        image_service_pb2_grpc.add_ImageServiceServicer_to_server(
+            images.ImageSvc(c, cast or default_caster(plant)), s)
+
+    def start(self) -> FakeSpotAddress:
+        creds = grpc.ssl_server_credentials([(self._tls.key_pem, self._tls.cert_pem)])
+        port = self._server.add_secure_port(f"127.0.0.1:{self._port_req}", creds)
+        if port == 0:
+            raise OSError(f"fake Spot could not bind 127.0.0.1:{self._port_req}")
+        if self._cert_dir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="fake-spot-")
+            cert_dir = Path(self._tmp.name)
+        else:
+            cert_dir = self._cert_dir
+        ca = self._tls.write_ca(cert_dir)
+        self.core.start()
+        self._server.start()
+        self.address = FakeSpotAddress("127.0.0.1", port, ca)
+        log.info("fake Spot listening on 127.0.0.1:%d (CA %s)", port, ca)
+        return self.address
+
+    def stop(self, grace_s: float = 0.5) -> None:
+        self._server.stop(grace_s).wait(timeout=grace_s + 2.0)
+        self.core.stop()
+        self.core.plant.close()
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    def __enter__(self) -> FakeSpotServer:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+def default_caster(plant: Backend) -> images.RayCaster:
+    """Ray cast the MuJoCo scene when the plant is the sim, else a flat ground at odom z = 0."""
+    handle = plant.handle
+    world, robot = getattr(handle, "world", None), getattr(handle, "robot", None)
+    if world is not None and robot is not None and hasattr(robot, "odom_T_world"):
+        import mujoco
+
+        from sim_backend.names import ROBOT_ROOT_BODY
+
+        trunk = mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_ROOT_BODY)
+        return images.MujocoCaster(world.model, world.data, robot.odom_T_world, exclude_body=trunk)
+    return images.ground_plane_caster()
+
+
+def open_plant(scene: Path | None = None) -> Backend:
+    """The backend the fake drives: the MuJoCo sim when it is available, else hal's fake robot."""
+    if scene is not None:
+        from pedipush.config import load_config
+        from sim_backend.backend import open_sim_backend
+
+        cfg = load_config(overrides=[f"sim.scene={scene}"])
+        return open_sim_backend(cfg)
+    from hal.fake import open_fake_backend
+
+    return open_fake_backend()
