@@ -5,7 +5,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Annotated, Any, Literal, TypeVar
+from typing import Annotated, Any, Literal, TypeVar, get_args
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -123,6 +123,9 @@ class SpotConfig(Strict):
     use_existing_estop: bool = False
     stairs_mode: bool = True
     camera: Literal["zed", "body"] = "zed"
+    # ZED mount on the body: x y z (m) roll pitch yaw (rad), pitch > 0 looks down
+    zed_mount: tuple[float, float, float, float, float, float] = (0.35, 0.0, 0.10, 0.0, 0.35, 0.0)
+    state_stale_s: Annotated[float, Field(gt=0, le=1.0)] = 0.1  # robot state older than this is stale
 
 
 class PedipushConfig(Strict):
@@ -161,13 +164,38 @@ def _loc(loc: Sequence[int | str]) -> str:
     return out
 
 
-def _reason(err: Any) -> str:
+def _submodel(annotation: Any) -> type[BaseModel] | None:
+    """The BaseModel inside an annotation such as ``X``, ``X | None`` or ``list[X]``."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in get_args(annotation):
+        found = _submodel(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _allowed_keys(model: type[BaseModel], loc: Sequence[int | str]) -> list[str]:
+    """Field names of the model that holds the key at ``loc`` (for "unknown key" messages)."""
+    current: type[BaseModel] | None = model
+    for part in loc[:-1]:
+        if current is None:
+            return []
+        if isinstance(part, int):
+            continue
+        field = current.model_fields.get(part)
+        current = _submodel(field.annotation) if field is not None else None
+    return sorted(current.model_fields) if current is not None else []
+
+
+def _reason(err: Any, model: type[BaseModel] | None = None) -> str:
     msg = str(err["msg"])
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
     ctx = err.get("ctx") or {}
     if err["type"] == "extra_forbidden":
-        return "unknown key"
+        allowed = _allowed_keys(model, err["loc"]) if model is not None else []
+        return f"unknown key; allowed: {', '.join(allowed)}" if allowed else "unknown key"
     if err["type"] in ("enum", "literal_error") and "expected" in ctx:
         return f"got {err.get('input')!r}; allowed: {ctx['expected']}"
     inp = err.get("input")
@@ -183,7 +211,7 @@ def validate_model(model: type[M], data: Any, source: str) -> M:
     except ValidationError as e:
         err = e.errors()[0]
         more = f" (+{e.error_count() - 1} more)" if e.error_count() > 1 else ""
-        raise ConfigError(source, _loc(err["loc"]), _reason(err) + more) from None
+        raise ConfigError(source, _loc(err["loc"]), _reason(err, model) + more) from None
 
 
 def read_yaml(path: Path | str) -> dict[str, Any]:
@@ -235,15 +263,16 @@ def parse_override(text: str) -> dict[str, Any]:
 def load_config(files: Iterable[Path | str] = (), overrides: Iterable[str] = ()) -> PedipushConfig:
     """Layer defaults, robot constants, each ``--config`` file, then ``--set`` overrides."""
     data: dict[str, Any] = {"robot": read_yaml(ROBOT_CONSTANTS)}
-    source = str(ROBOT_CONSTANTS)
+    sources = [str(ROBOT_CONSTANTS)]
     for f in files:
         data = deep_merge(data, read_yaml(f))
-        source = str(f)
+        sources.append(str(f))
     sets = list(overrides)
     for o in sets:
         data = deep_merge(data, parse_override(o))
-    if sets:
-        source = f"{source} + --set"
+    # name what the user gave (the robot constants only when nothing else was layered on)
+    user = sources[1:] + (["--set"] if sets else [])
+    source = " + ".join(user) if user else sources[0]
     return validate_model(PedipushConfig, data, source)
 
 
