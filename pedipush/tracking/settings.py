@@ -1,0 +1,71 @@
+"""Tracking settings (the ``tracking`` section of PedipushConfig)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Pos = Annotated[float, Field(gt=0)]
+NonNeg = Annotated[float, Field(ge=0)]
+Fraction = Annotated[float, Field(ge=0, le=1)]
+
+
+class TrackingConfig(BaseModel):
+    """Association, ICP, prediction, object filter and failure-mode thresholds."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    predictor: Literal["proprioceptive", "open_loop"] = "proprioceptive"
+
+    # visual data association (primary: IoU against the target box)
+    iou_threshold: Annotated[float, Field(gt=0, le=1)] = 0.2
+    # a partial view inside a fuller box (or the reverse): intersection over the smaller box
+    containment_threshold: Annotated[float, Field(gt=0, le=1)] | None = 0.6
+    containment_margin_m: NonNeg = 0.02  # both boxes grown by this for the containment test
+    # fallback gate (objects with a pending prediction only): squared Mahalanobis distance of
+    # the detection centre under the object filter, and the allowed box volume ratio
+    gate_enabled: bool = True  # False: IoU only, as in the method (e.g. for the baseline)
+    gate_chi2: Pos = 9.21  # 99 % for 2 dof
+    gate_min_volume_ratio: Annotated[float, Field(gt=0, le=1)] = 0.4
+
+    # ICP merge of a matched cluster into the object's cloud (open3d)
+    icp_method: Literal["point_to_plane", "point_to_point"] = "point_to_plane"
+    icp_voxel_m: Pos = 0.02  # both clouds are downsampled to this for registration
+    icp_max_correspondence_m: Pos = 0.03
+    icp_robust_k_m: Pos = 0.01  # Tukey kernel width (point-to-plane)
+    icp_max_iterations: Annotated[int, Field(ge=1, le=200)] = 30
+    icp_min_fitness: Fraction = 0.5
+    icp_max_rmse_m: Pos = 0.015
+    icp_min_constraint: Fraction = 0.05  # share of normals a correction direction needs
+    cloud_voxel_m: Pos = 0.01  # the merged cloud's voxel cap
+    cloud_replace_m: Pos = 0.02  # old points within a voxel of the new view are replaced
+    cloud_max_points: Annotated[int, Field(ge=100)] = 4000
+
+    # proprioceptive prediction: foot centre to the contact face (the foot sphere radius)
+    foot_contact_offset_m: NonNeg = 0.036
+
+    # object filter (constant position, predicted displacement as control input)
+    filter_measurement_sigma_m: Pos = 0.02
+    filter_idle_sigma_m: NonNeg = 0.002  # process noise per perception cycle
+    filter_push_sigma_per_m: NonNeg = 0.3  # process noise per metre of predicted displacement
+    filter_open_loop_sigma_m: NonNeg = 0.15  # extra sigma for a push predicted without contact
+    filter_initial_sigma_m: Pos = 0.03
+
+    # failure modes
+    lost_after_frames: Annotated[int, Field(ge=1)] = 5
+    edge_tolerance_m: NonNeg = 0.05  # "pushed to the open edge" within this of the end
+    camera_min_range_m: NonNeg = 0.3
+    camera_max_range_m: Pos = 4.0
+    view_margin_deg: NonNeg = 3.0  # a box must be this far inside the image edges
+    reobserve_standoff_m: tuple[Pos, Pos] = (0.8, 2.4)
+    reobserve_bearings_deg: Annotated[float, Field(ge=0, le=180)] = 60.0
+
+    @model_validator(mode="after")
+    def _ordered(self) -> TrackingConfig:
+        if self.camera_min_range_m >= self.camera_max_range_m:
+            raise ValueError("camera_min_range_m must be below camera_max_range_m")
+        lo, hi = self.reobserve_standoff_m
+        if lo > hi:
+            raise ValueError(f"reobserve_standoff_m must be [low, high], got {[lo, hi]}")
+        return self

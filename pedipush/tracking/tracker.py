@@ -1,0 +1,370 @@
+"""Tracker: per-cycle visual association + ICP, push prediction, object filter, failure modes."""
+
+from __future__ import annotations
+
+import functools
+import logging
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any, TypeVar, cast
+
+import numpy as np
+import numpy.typing as npt
+
+from pedipush.planning.executor_ports import SE2
+from pedipush.tracking.association import GateTarget, associate
+from pedipush.tracking.detection import Detection, stair_box, union_box
+from pedipush.tracking.object_filter import ObjectFilter
+from pedipush.tracking.predictors import PushState, make_predictor
+from pedipush.tracking.registration import merge_cloud, voxel_cap
+from pedipush.tracking.settings import TrackingConfig
+from pedipush.tracking.visibility import CameraModel, ReobservationRequest, reobservation_pose
+from pedipush.world import (
+    Movability,
+    MovablePrimitive,
+    ObjectStatus,
+    OrientedBox,
+    Staircase,
+    TrackedObject,
+    WorldModel,
+)
+from pedipush.world.geometry import FloatArray, rot2
+
+log = logging.getLogger(__name__)
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _locked(fn: F) -> F:
+    @functools.wraps(fn)
+    def wrapper(self: Tracker, *args: Any, **kwargs: Any) -> Any:
+        with self._lock:
+            return fn(self, *args, **kwargs)
+
+    return cast(F, wrapper)
+
+
+@dataclass
+class _Track:
+    filter: ObjectFilter
+    push: PushState | None = None  # push in progress
+    pending: PushState | None = None  # finished push awaiting visual confirmation
+    missed: int = 0
+    visual_updates: int = 0
+    reported: bool = False  # lost / off_staircase already reported
+    reobserve: ReobservationRequest | None = None
+
+
+@dataclass(frozen=True)
+class TrackingReport:
+    """What one perception cycle changed."""
+
+    stamp_s: float
+    matched: tuple[tuple[int, str], ...] = ()  # (object id, "iou" | "gate" | "during_push")
+    created: tuple[int, ...] = ()
+    lost: tuple[tuple[int, str], ...] = ()  # reported once per loss, with the reason
+    off_staircase: tuple[tuple[int, str], ...] = ()
+    reobserve: tuple[ReobservationRequest, ...] = ()
+    prediction_errors_m: tuple[tuple[int, float], ...] = ()  # predicted vs visual, per push
+    icp_rejected: tuple[int, ...] = ()
+
+
+@dataclass
+class _Report:
+    matched: list[tuple[int, str]] = field(default_factory=list)
+    created: list[int] = field(default_factory=list)
+    lost: list[tuple[int, str]] = field(default_factory=list)
+    off: list[tuple[int, str]] = field(default_factory=list)
+    reobserve: list[ReobservationRequest] = field(default_factory=list)
+    errors: list[tuple[int, float]] = field(default_factory=list)
+    rejected: list[int] = field(default_factory=list)
+
+    def freeze(self, stamp_s: float) -> TrackingReport:
+        return TrackingReport(stamp_s, tuple(self.matched), tuple(self.created), tuple(self.lost),
+                              tuple(self.off), tuple(self.reobserve), tuple(self.errors),
+                              tuple(self.rejected))
+
+
+class Tracker:
+    """Owns every object-state change in the WorldModel (Algorithm 1's UpdateWorldModel*).
+
+    Per perception cycle (``update``):
+
+    1. Target box per object: its predicted box after a push, else its last box.
+    2. Association (``association.associate``): optimal assignment on yaw-aligned IoU ≥
+       ``iou_threshold`` (primary), then intersection over the smaller box ≥
+       ``containment_threshold`` (a face-only view inside a full box), then — only for an
+       object with a pending push prediction and only if ``gate_enabled`` — the fallback
+       gate: detection centre within χ² ``gate_chi2`` of the object filter, volume ratio ≥
+       ``gate_min_volume_ratio``.
+    3. Match → ICP merge seeded by the predicted displacement (rejected ICP: the cloud restarts
+       from the new view and the box is the detection's), box refit in the stair frame,
+       filter update, status ``visible`` (``off_staircase`` when the box sits past an open
+       edge), prediction error recorded. Unmatched cluster → new object.
+    4. Unmatched object: not counted while a push is on it. Target out of view (camera model
+       + frame pose) with a pending prediction → ``predicted`` + one re-observation pose.
+       Target in view but missing ``lost_after_frames`` cycles → ``off_staircase`` when the
+       prediction reached an open edge, else ``lost``; reported once, with the reason.
+
+    ``update`` runs once per perception cycle; the executor signals pushes through
+    ``begin_push`` / ``contact`` / ``end_push`` / ``mark_static``. ``camera`` (with the frame's
+    sensor pose) enables the visibility-based failure modes; without it every object is
+    assumed in view and no re-observation pose can be computed. Public methods hold one lock,
+    so a perception worker and the executor may call them from different threads.
+    """
+
+    def __init__(self, world: WorldModel, cfg: TrackingConfig | None = None,
+                 camera: CameraModel | None = None) -> None:
+        self.world = world
+        self.cfg = cfg or TrackingConfig()
+        self.camera = camera
+        self.predictor = make_predictor(self.cfg.predictor, self.cfg.foot_contact_offset_m)
+        self._tracks: dict[int, _Track] = {}
+        self.prediction_errors: dict[int, list[float]] = {}
+        self._lock = threading.RLock()
+
+    # ------------------------------------------------------------------ frames
+    def _stairs(self) -> Staircase | None:
+        return self.world.staircase()
+
+    def _xy(self, point: npt.ArrayLike) -> FloatArray:
+        """Odom point → the filter's plane (stair-frame x, y; odom x, y without a staircase)."""
+        s = self._stairs()
+        p = np.asarray(point, dtype=np.float64)
+        return s.to_stair(p)[0, :2] if s is not None else p[:2].copy()
+
+    def _dxy(self, delta: npt.ArrayLike) -> FloatArray:
+        s = self._stairs()
+        d = np.asarray(delta, dtype=np.float64)[:2]
+        return d @ rot2(s.yaw) if s is not None else d.copy()
+
+    def _track(self, obj: TrackedObject) -> _Track:
+        t = self._tracks.get(obj.id)
+        if t is None:
+            c = self.cfg
+            t = _Track(ObjectFilter(self._xy(obj.box.center), c.filter_initial_sigma_m,
+                                    c.filter_measurement_sigma_m, c.filter_idle_sigma_m,
+                                    c.filter_push_sigma_per_m))
+            self._tracks[obj.id] = t
+        return t
+
+    def filter_of(self, object_id: int) -> ObjectFilter:
+        return self._track(self.world.get(object_id)).filter
+
+    def reobservation_request(self, object_id: int) -> ReobservationRequest | None:
+        t = self._tracks.get(object_id)
+        return t.reobserve if t is not None else None
+
+    def reobservation_pose(self, object_id: int) -> SE2 | None:
+        """Body pose (odom) to re-observe an object predicted out of view, when one was found."""
+        r = self.reobservation_request(object_id)
+        return None if r is None else SE2(r.x, r.y, r.yaw)
+
+    def visual_update_count(self, object_id: int) -> int:
+        """Visual updates applied to the object so far (the executor waits for the next one)."""
+        t = self._tracks.get(object_id)
+        return t.visual_updates if t is not None else 0
+
+    def _beyond_edge(self, box: OrientedBox) -> bool:
+        """Box centre laterally outside its tread (it cannot rest there: it fell off)."""
+        s = self._stairs()
+        if s is None or (s.wall_left and s.wall_right):
+            return False
+        c = s.to_stair(box.center)[0]
+        lo, hi = s.lateral_extent(max(s.tread_index_at(float(c[0])), 1))
+        return bool((c[1] > hi and not s.wall_left) or (c[1] < lo and not s.wall_right))
+
+    # ------------------------------------------------------------------ perception cycle
+    @_locked
+    def update(self, detections: Sequence[Detection], stamp_s: float,
+               sensor_pose: FloatArray | None = None) -> TrackingReport:
+        """Associate this cycle's detections, merge matches, create new objects, age misses."""
+        rep = _Report()
+        objs = list(self.world.objects())  # off_staircase ones too: they absorb their clusters
+        tracks = [self._track(o) for o in objs]
+        for t in tracks:
+            t.filter.predict()
+        targets = [o.predicted_box or o.box for o in objs]
+        gates = [GateTarget(t.filter.mean, t.filter.covariance)
+                 if self.cfg.gate_enabled and (t.pending is not None or t.push is not None)
+                 else None for t in tracks]
+        det_xy = [self._xy(d.box.center) for d in detections]
+        a = associate(targets, [d.box for d in detections], self.cfg.iou_threshold, gates, det_xy,
+                      self.cfg.gate_chi2, self.cfg.gate_min_volume_ratio,
+                      self.cfg.containment_threshold, self.cfg.containment_margin_m)
+        for ti, di, how in a.pairs:
+            self._visual_update(objs[ti], tracks[ti], targets[ti], detections[di], how, stamp_s, rep)
+        for di in a.unmatched_detections:
+            self._new_object(detections[di], stamp_s, rep)
+        for ti in a.unmatched_targets:
+            self._missed(objs[ti], tracks[ti], targets[ti], sensor_pose, rep)
+        return rep.freeze(stamp_s)
+
+    def _visual_update(self, obj: TrackedObject, t: _Track, target: OrientedBox, det: Detection,
+                       how: str, stamp_s: float, rep: _Report) -> None:
+        t.missed, t.reported = 0, False
+        if t.push is not None:  # the foot is on it: proprioception is authoritative until it ends
+            rep.matched.append((obj.id, "during_push"))
+            return
+        seed = target.center - obj.box.center
+        merge = merge_cloud(obj.cloud, det.points, seed, self.cfg)
+        if merge.accepted:
+            # the merged cloud adds faces seen before; perception's box of this view may be
+            # completed beyond its points (a face-only view): keep both extents
+            box = union_box(stair_box(merge.cloud, self._stairs(), det.box.yaw), det.box)
+        else:
+            rep.rejected.append(obj.id)
+            box = det.box
+        extra = dict(obj.extra, icp_fitness=merge.fitness, icp_rmse_m=merge.rmse_m)
+        if t.pending is not None:
+            err = float(np.linalg.norm(box.center - t.pending.box().center))
+            self.prediction_errors.setdefault(obj.id, []).append(err)
+            rep.errors.append((obj.id, err))
+            extra.update(prediction_error_m=err, push_fraction_predicted=t.pending.fraction)
+            log.info("object %d re-detected (%s) %.3f m from its %s prediction", obj.id, how, err,
+                     self.predictor.name)
+        t.filter.update(self._xy(box.center))
+        status, reason = ObjectStatus.VISIBLE, ""
+        if self._beyond_edge(box):
+            status, reason = ObjectStatus.OFF_STAIRCASE, "re-detected beyond the tread's open edge"
+            if obj.status is not ObjectStatus.OFF_STAIRCASE:
+                rep.off.append((obj.id, reason))
+        self.world.update_object(obj.id, "visual_update", box=box, cloud=merge.cloud,
+                                 status=status, status_reason=reason, predicted_box=None,
+                                 last_seen_s=stamp_s, extra=extra)
+        if det.primitives and obj.movability is not Movability.STATIC:
+            self.world.set_primitives(obj.id, det.primitives)
+        t.pending, t.reobserve = None, None
+        t.visual_updates += 1
+        rep.matched.append((obj.id, how))
+
+    def _new_object(self, det: Detection, stamp_s: float, rep: _Report) -> None:
+        for oid, t in self._tracks.items():
+            if t.push is not None and oid in self.world:
+                pred = t.push.box()
+                if pred.contains(det.box.center[None, :], margin_m=0.1)[0]:
+                    log.debug("cluster next to object %d under push ignored", oid)
+                    return
+        s = self._stairs()
+        step = None
+        if s is not None:
+            step = s.tread_index_at(float(s.to_stair(det.box.center)[0, 0]))
+        cloud = voxel_cap(det.points, self.cfg.cloud_voxel_m, self.cfg.cloud_max_points)
+        mov = Movability.STATIC if det.static else Movability.POTENTIALLY_MOVABLE
+        obj = self.world.add_object(det.box, cloud, stamp_s, mov, staircase_id=s.id if s else None,
+                                    step_index=step, reason=det.reason or "new cluster")
+        if det.primitives and not det.static:
+            obj = self.world.set_primitives(obj.id, det.primitives)
+        self._track(obj)
+        rep.created.append(obj.id)
+
+    def _missed(self, obj: TrackedObject, t: _Track, target: OrientedBox,
+                sensor_pose: FloatArray | None, rep: _Report) -> None:
+        if t.push is not None or obj.status is ObjectStatus.OFF_STAIRCASE:
+            return  # occluded by the pushing leg (expected), or already decided
+        in_view = True
+        if self.camera is not None and sensor_pose is not None:
+            in_view = self.camera.box_visible(target, sensor_pose)
+        if not in_view:
+            t.missed = 0
+            if t.pending is not None and t.reobserve is None:
+                self._request_reobservation(obj, t, target, sensor_pose, rep)
+            return
+        t.missed += 1
+        if t.missed < self.cfg.lost_after_frames or t.reported:
+            return
+        t.reported = True
+        n = self.cfg.lost_after_frames
+        if t.pending is not None and (t.pending.at_open_edge(self.cfg.edge_tolerance_m)
+                                      or self._beyond_edge(target)):
+            reason = (f"pushed {t.pending.distance_m:.2f} m along a {t.pending.primitive.length_m:.2f} m "
+                      f"primitive ending at an open edge and not re-detected for {n} frames")
+            self.world.update_object(obj.id, "off_staircase", status=ObjectStatus.OFF_STAIRCASE,
+                                     status_reason=reason)
+            t.pending = None
+            rep.off.append((obj.id, reason))
+        else:
+            reason = f"expected in view but not detected for {n} frames"
+            self.world.set_status(obj.id, ObjectStatus.LOST, reason)
+            rep.lost.append((obj.id, reason))
+        log.warning("object %d: %s", obj.id, reason)
+
+    def _request_reobservation(self, obj: TrackedObject, t: _Track, target: OrientedBox,
+                               sensor_pose: FloatArray | None, rep: _Report) -> None:
+        reason = "predicted outside the camera's field of view after a push"
+        if obj.status is not ObjectStatus.PREDICTED or obj.status_reason != reason:
+            self.world.set_status(obj.id, ObjectStatus.PREDICTED, reason)
+        if self.camera is None or sensor_pose is None:
+            return
+        pose = reobservation_pose(target, self.camera, sensor_pose, self.cfg.reobserve_standoff_m,
+                                  self.cfg.reobserve_bearings_deg, self._stairs())
+        if pose is None:
+            log.warning("object %d: no re-observation pose sees its predicted box", obj.id)
+            return
+        t.reobserve = ReobservationRequest(obj.id, *pose, reason=reason)
+        rep.reobserve.append(t.reobserve)
+        log.info("object %d out of view; re-observe from (%.2f, %.2f, %.2f)", obj.id, *pose)
+
+    # ------------------------------------------------------------------ executor signals
+    @_locked
+    def begin_push(self, object_id: int, primitive: MovablePrimitive) -> None:
+        obj = self.world.get(object_id)
+        if obj.movability is Movability.STATIC:
+            raise ValueError(f"object {object_id} is static ({obj.movability_reason}); no push")
+        t = self._track(obj)
+        t.push = self.predictor.begin(obj.predicted_box or obj.box, primitive)
+        t.pending, t.reobserve, t.missed = None, None, 0
+        self.world.update_object(object_id, "push_begin", predicted_box=t.push.box(),
+                                 status=ObjectStatus.PREDICTED, status_reason="push in progress")
+
+    @_locked
+    def contact(self, object_id: int, foot_position: npt.ArrayLike) -> None:
+        """The pushing foot is in contact at ``foot_position`` (odom): move the predicted box."""
+        t = self._active(object_id)
+        old = t.push
+        assert old is not None
+        t.push = self.predictor.contact(old, foot_position)
+        delta = t.push.distance_m - old.distance_m
+        box = t.push.box()
+        if delta > 0:
+            t.filter.predict(self._dxy(old.primitive.direction_vec * delta), sigma_m=0.0)
+            self.world.update_object(object_id, "predicted", predicted_box=box)
+
+    @_locked
+    def end_push(self, object_id: int) -> None:
+        """Contact phase over; the prediction (world model ``predicted_box``) holds until vision
+        confirms or corrects it."""
+        t = self._active(object_id)
+        old = t.push
+        assert old is not None
+        state = self.predictor.end(old)
+        delta = state.distance_m - old.distance_m
+        blind = self.predictor.name == "open_loop" or not state.contact_seen
+        t.filter.predict(self._dxy(state.primitive.direction_vec * delta), sigma_m=0.0)
+        t.filter.push_noise(state.distance_m, self.cfg.filter_open_loop_sigma_m if blind else 0.0)
+        t.push, t.pending = None, state
+        box = state.box()
+        self.world.update_object(object_id, "push_end", predicted_box=box,
+                                 status=ObjectStatus.PREDICTED,
+                                 status_reason="awaiting visual confirmation after push",
+                                 extra=dict(self.world.get(object_id).extra,
+                                            push_fraction_predicted=state.fraction))
+        log.info("object %d push ended: predicted %.3f m of %.3f m (%s)", object_id,
+                 state.distance_m, state.primitive.length_m, self.predictor.name)
+
+    @_locked
+    def mark_static(self, object_id: int, reason: str) -> None:
+        """Stalled push or too heavy: static from now on (an active push is closed as is)."""
+        t = self._track(self.world.get(object_id))
+        if t.push is not None:
+            t.pending = replace(t.push, in_contact=False, ended=True)
+            t.push = None
+            self.world.update_object(object_id, "push_end", predicted_box=t.pending.box())
+        self.world.set_movability(object_id, Movability.STATIC, reason)
+
+    def _active(self, object_id: int) -> _Track:
+        t = self._track(self.world.get(object_id))
+        if t.push is None:
+            raise ValueError(f"object {object_id} has no push in progress (call begin_push first)")
+        return t

@@ -1,0 +1,118 @@
+"""Failure modes: off_staircase, predicted out of view (+ re-observation pose), lost after N frames."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from tracking_scenes import CAMERA, STAIRS, box_at, detect, foot_at, primitive, sensor_pose, world
+
+from pedipush.tracking.settings import TrackingConfig
+from pedipush.tracking.tracker import Tracker, TrackingReport
+from pedipush.world import ObjectStatus, PrimitiveEnd, PushDirection
+
+N = 5
+
+
+def _tracked(pose: np.ndarray) -> tuple[Tracker, int]:
+    w = world()
+    tr = Tracker(w, TrackingConfig(lost_after_frames=N), CAMERA)
+    for k in range(2):
+        tr.update([detect(box_at(0.0), pose, seed=k)], 0.1 * k, pose)
+    (obj,) = w.objects()
+    return tr, obj.id
+
+
+def _push(tr: Tracker, oid: int, length: float, pushed: float, end: PrimitiveEnd) -> None:
+    prim = primitive(tr.world.get(oid).box, PushDirection.RIGHT, length, end)
+    tr.begin_push(oid, prim)
+    for i in range(21):
+        tr.contact(oid, foot_at(prim, pushed * i / 20))
+    tr.end_push(oid)
+
+
+def _frames(tr: Tracker, pose: np.ndarray, n: int, t0: float = 1.0) -> list[TrackingReport]:
+    return [tr.update([], t0 + 0.1 * k, pose) for k in range(n)]
+
+
+def test_pushed_past_open_edge_ends_off_staircase_reported_once() -> None:
+    pose = sensor_pose()
+    tr, oid = _tracked(pose)
+    _push(tr, oid, 0.45, 0.55, PrimitiveEnd.EDGE)  # the foot follows through past the edge
+    pred = tr.world.get(oid).predicted_box
+    assert pred is not None and CAMERA.box_visible(pred, pose)  # where it would be is in view
+    reps = _frames(tr, pose, 12)
+    assert [bool(r.off_staircase) for r in reps].index(True) == N - 1
+    assert sum(len(r.off_staircase) for r in reps) == 1 and not any(r.lost for r in reps)
+    obj = tr.world.get(oid)
+    assert obj.status is ObjectStatus.OFF_STAIRCASE and "open edge" in obj.status_reason
+
+
+def test_blocked_push_not_redetected_is_lost_not_off_staircase() -> None:
+    pose = sensor_pose()
+    tr, oid = _tracked(pose)
+    _push(tr, oid, 0.30, 0.30, PrimitiveEnd.COLLISION)  # stopped by a wall/object, not an edge
+    reps = _frames(tr, pose, 10)
+    assert sum(len(r.lost) for r in reps) == 1 and not any(r.off_staircase for r in reps)
+    assert tr.world.get(oid).status is ObjectStatus.LOST
+
+
+def test_predicted_out_of_view_asks_for_reobservation_pose() -> None:
+    far, close = sensor_pose(0.3), sensor_pose(0.75)
+    tr, oid = _tracked(far)
+    _push(tr, oid, 0.45, 0.45, PrimitiveEnd.EDGE)
+    pred = tr.world.get(oid).predicted_box
+    assert pred is not None and not CAMERA.box_visible(pred, close)
+    reps = _frames(tr, close, 3 * N)
+    obj = tr.world.get(oid)
+    assert obj.status is ObjectStatus.PREDICTED and "field of view" in obj.status_reason
+    assert not any(r.lost or r.off_staircase for r in reps)
+    req = tr.reobservation_request(oid)
+    assert req is not None and sum(len(r.reobserve) for r in reps) == 1
+    view = CAMERA.sensor_pose_at(req.x, req.y, req.yaw, 0.46)
+    assert CAMERA.box_visible(pred, view, whole=True)
+    assert STAIRS.to_stair([[req.x, req.y, 0.0]])[0, 0] < 0  # stands in front of the stairs
+    # from there, vision confirms it under the same id
+    truth = box_at(-0.45)
+    rep = tr.update([detect(truth, view, seed=7)], 5.0, view)
+    assert (oid, "iou") in rep.matched and len(tr.world.objects()) == 1
+    assert tr.world.get(oid).status is ObjectStatus.VISIBLE
+    assert tr.prediction_errors[oid][-1] <= 0.03 and tr.reobservation_request(oid) is None
+
+
+def test_missing_for_n_frames_is_lost_once_and_found_again() -> None:
+    pose = sensor_pose()
+    tr, oid = _tracked(pose)
+    reps = _frames(tr, pose, 2 * N)
+    assert [i for i, r in enumerate(reps) if r.lost] == [N - 1]
+    assert tr.world.get(oid).status is ObjectStatus.LOST
+    assert "not detected for 5 frames" in reps[N - 1].lost[0][1]
+    rep = tr.update([detect(box_at(0.0), pose, seed=3)], 9.0, pose)
+    assert (oid, "iou") in rep.matched and tr.world.get(oid).status is ObjectStatus.VISIBLE
+
+
+def test_out_of_view_object_is_never_lost() -> None:
+    pose = sensor_pose()
+    tr, oid = _tracked(pose)
+    away = sensor_pose(yaw=math.pi)  # robot turned around
+    reps = _frames(tr, away, 3 * N)
+    assert not any(r.lost for r in reps) and tr.world.get(oid).status is ObjectStatus.VISIBLE
+
+
+def test_tracker_serves_the_executor_port() -> None:
+    from pedipush.planning.executor_ports import TrackerPort
+
+    far, close = sensor_pose(0.3), sensor_pose(0.75)
+    tr, oid = _tracked(far)
+    port: TrackerPort = tr
+    n0 = port.visual_update_count(oid)
+    assert n0 == 1 and port.reobservation_pose(oid) is None  # creation + one visual update
+    _push(tr, oid, 0.45, 0.45, PrimitiveEnd.EDGE)
+    _frames(tr, close, 2)
+    pose = port.reobservation_pose(oid)
+    req = tr.reobservation_request(oid)
+    assert pose is not None and req is not None and (pose.x, pose.y, pose.yaw) == (req.x, req.y, req.yaw)
+    assert port.visual_update_count(oid) == n0
+    view = CAMERA.sensor_pose_at(pose.x, pose.y, pose.yaw, 0.46)
+    tr.update([detect(box_at(-0.45), view, seed=4)], 6.0, view)
+    assert port.visual_update_count(oid) == n0 + 1

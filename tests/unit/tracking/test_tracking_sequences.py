@@ -1,0 +1,166 @@
+"""Scripted push sequences (no physics): hidden partial pushes, foot slip, two objects."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from tracking_scenes import CAMERA, box_at, detect, foot_at, primitive, sensor_pose, world
+
+from pedipush.tracking.settings import TrackingConfig
+from pedipush.tracking.tracker import Tracker
+from pedipush.world import ObjectStatus, PrimitiveEnd, PushDirection
+
+LENGTH = 0.45  # tread 1 is 1.1 m wide: a 0.2 m box at the centre reaches the open edge after 0.45 m
+
+
+def _run(predictor: str, fraction: float, slip: bool = False) -> dict[str, float]:
+    w = world()
+    tr = Tracker(w, TrackingConfig(predictor=predictor), CAMERA)
+    pose = sensor_pose()
+    b0 = box_at(0.0)
+    for k in range(3):
+        tr.update([detect(b0, pose, seed=k)], 0.1 * k, pose)
+    (obj,) = w.objects()
+    prim = primitive(b0, PushDirection.RIGHT, LENGTH)
+    tr.begin_push(obj.id, prim)
+    start = w.get(obj.id).box  # the tracked (visual) box the prediction starts from
+    pushed = fraction * prim.length_m
+    rng = np.random.default_rng(5)
+    t = 0.3
+    for i in range(31):
+        d = pushed * i / 30
+        if fraction > 0:
+            if slip:  # the foot slides sideways/up on the face and slips back now and then
+                back = 0.05 if i % 7 == 3 else 0.0
+                foot = foot_at(prim, d - back, lateral_m=rng.uniform(-0.04, 0.04),
+                               vertical_m=rng.uniform(-0.02, 0.02))
+            else:
+                foot = foot_at(prim, d)
+            tr.contact(obj.id, foot)
+        t += 0.05
+        tr.update([], t, pose)  # hidden by the leg: no detection of it at all
+    tr.end_push(obj.id)
+    pred = w.get(obj.id).predicted_box
+    assert pred is not None and w.get(obj.id).status is ObjectStatus.PREDICTED
+    truth = b0.translated(prim.direction_vec * pushed)
+    rep = tr.update([detect(truth, pose, seed=99)], t + 0.1, pose)
+    after = w.objects()
+    return {
+        "pred_err": float(np.linalg.norm(pred.center - truth.center)),
+        # predicted minus true displacement: free of the visual error of the start box
+        "disp_err": float(np.linalg.norm((pred.center - start.center) - (truth.center - b0.center))),
+        "recorded": tr.prediction_errors.get(obj.id, [float("nan")])[-1],
+        "kept": float(len(after) == 1 and after[0].id == obj.id
+                      and any(m == obj.id for m, _ in rep.matched)),
+        "how": next((h for m, h in rep.matched if m == obj.id), "none"),
+        "final_err": float(np.linalg.norm(w.get(obj.id).box.center - truth.center)),
+        "remainder": (1 - fraction) * prim.length_m,
+        "start_err": float(np.linalg.norm(start.center - b0.center)),
+    }
+
+
+@pytest.mark.parametrize("fraction", [1.0, 0.6, 0.3, 0.0])
+def test_proprioceptive_keeps_id_and_predicts_within_3cm(fraction: float) -> None:
+    r = _run("proprioceptive", fraction)
+    print(f"\nproprioceptive {fraction:.0%}: prediction error {r['recorded']:.4f} m, "
+          f"final {r['final_err']:.4f} m")
+    assert r["kept"] == 1.0 and r["how"] == "iou"
+    assert r["recorded"] <= 0.03
+    assert r["final_err"] <= 0.03
+
+
+@pytest.mark.parametrize("fraction", [1.0, 0.6, 0.3, 0.0])
+def test_open_loop_error_is_the_unpushed_remainder(fraction: float) -> None:
+    op = _run("open_loop", fraction)
+    pr = _run("proprioceptive", fraction)
+    diff = op["pred_err"] - pr["pred_err"]
+    print(f"\nopen loop {fraction:.0%}: error {op['pred_err']:.3f} m (recorded {op['recorded']:.3f}), "
+          f"proprioceptive {pr['pred_err']:.3f} m, remainder {op['remainder']:.3f} m")
+    assert op["disp_err"] == pytest.approx(op["remainder"], abs=1e-9)
+    assert pr["disp_err"] == pytest.approx(0.0, abs=1e-9)
+    # measured against the truth, both errors also carry the start box's visual error e:
+    # |diff − remainder| ≤ 2e
+    e = op["start_err"] + pr["start_err"]
+    assert op["pred_err"] == pytest.approx(op["remainder"], abs=op["start_err"] + 1e-9)
+    assert diff == pytest.approx(op["remainder"], abs=e + 1e-9)
+    if op["kept"]:  # the widened gate may re-associate it; then the recorded error is the same
+        assert op["recorded"] == pytest.approx(op["remainder"], abs=0.02)
+
+
+def test_foot_slip_is_rejected() -> None:
+    r = _run("proprioceptive", 0.6, slip=True)
+    print(f"\nslip: prediction error {r['recorded']:.4f} m")
+    assert r["kept"] == 1.0 and r["recorded"] <= 0.03
+
+
+def test_two_objects_side_by_side_keep_their_ids() -> None:
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    pose = sensor_pose()
+    a0, b0 = box_at(0.25), box_at(-0.2)
+    for k in range(2):
+        tr.update([detect(a0, pose, seed=k), detect(b0, pose, seed=10 + k)], 0.1 * k, pose)
+    objs = {round(float(o.box.center[1]), 1): o.id for o in w.objects()}
+    ida, idb = objs[0.2] if 0.2 in objs else objs[0.3], objs[-0.2]
+    # push A right toward B: its primitive stops where it would touch B (0.25 m)
+    prim = primitive(a0, PushDirection.RIGHT, 0.25, PrimitiveEnd.COLLISION)
+    tr.begin_push(ida, prim)
+    for i in range(16):
+        tr.contact(ida, foot_at(prim, 0.15 * i / 15))
+        tr.update([detect(b0, pose, seed=20 + i)], 0.3 + 0.05 * i, pose)  # B stays visible
+    tr.end_push(ida)
+    a1 = a0.translated(prim.direction_vec * 0.15)
+    rep = tr.update([detect(b0, pose, seed=50), detect(a1, pose, seed=51)], 2.0, pose)
+    assert len(w.objects()) == 2
+    assert {(ida, "iou"), (idb, "iou")} <= set(rep.matched)
+    assert np.linalg.norm(w.get(ida).box.center - a1.center) <= 0.03
+    assert np.linalg.norm(w.get(idb).box.center - b0.center) <= 0.03
+    assert tr.prediction_errors[ida][-1] <= 0.03 and idb not in tr.prediction_errors
+
+
+@pytest.mark.parametrize("gate", [True, False])
+def test_open_loop_partial_push_is_found_only_through_the_gate(gate: bool) -> None:
+    w = world()
+    tr = Tracker(w, TrackingConfig(predictor="open_loop", gate_enabled=gate), CAMERA)
+    pose = sensor_pose()
+    b0 = box_at(0.0)
+    tr.update([detect(b0, pose, seed=1)], 0.0, pose)
+    (obj,) = w.objects()
+    prim = primitive(b0, PushDirection.RIGHT, LENGTH)
+    tr.begin_push(obj.id, prim)
+    tr.contact(obj.id, foot_at(prim, 0.1))
+    tr.end_push(obj.id)  # predicted at the end (0.45 m); the box really moved 0.1 m
+    rep = tr.update([detect(b0.translated(prim.direction_vec * 0.1), pose, seed=2)], 1.0, pose)
+    if gate:  # IoU with the predicted box is 0: the widened filter gate re-associates it
+        assert rep.matched == ((obj.id, "gate"),) and rep.created == ()
+        assert tr.prediction_errors[obj.id][-1] == pytest.approx(0.35, abs=0.02)
+    else:  # the method's IoU-only association: identity lost, a new object appears
+        assert rep.matched == () and len(rep.created) == 1
+
+
+def test_box_does_not_inflate_over_many_merges() -> None:
+    """Replaced-not-stacked merging: 60 re-observations with pushes back and forth."""
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    pose = sensor_pose()
+    rng = np.random.default_rng(9)
+    home = box_at(0.0)
+    tr.update([detect(home, pose, seed=0)], 0.0, pose)
+    (obj,) = w.objects()
+    for k in range(1, 61):
+        if k % 10 == 0:
+            direction = PushDirection.RIGHT if (k // 10) % 2 else PushDirection.LEFT
+            prim = primitive(w.get(obj.id).box, direction, 0.2)
+            tr.begin_push(obj.id, prim)
+            for i in range(11):
+                tr.contact(obj.id, foot_at(prim, 0.1 * i / 10))
+            tr.end_push(obj.id)
+            home = home.translated(prim.direction_vec * 0.1)
+        seen = home.translated(np.append(rng.normal(0, 0.002, 2), 0.0))
+        tr.update([detect(seen, pose, seed=k)], 0.1 * k, pose)
+    got = w.get(obj.id).box
+    print(f"\nafter 60 merges: size {np.round(got.size, 3)}, centre error "
+          f"{np.linalg.norm(got.center - home.center):.3f} m")
+    assert len(w.objects()) == 1
+    assert np.abs(got.size - home.size).max() < 0.02
+    assert np.linalg.norm(got.center - home.center) < 0.02
