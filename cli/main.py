@@ -26,6 +26,7 @@ _VERB_MODULES = (
     "cli.perceive_cmd",
     "cli.tracking_cmd",
     "cli.control_cmd",
+    "cli.planning_cmd",
     "cli.run_cmd",
     "cli.spot_cmd",
     "cli.eval_cmd",

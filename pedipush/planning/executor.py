@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hal.protocols import Robot
-from hal.types import WalkGoal, WalkState
+from hal.types import WalkGoal, WalkState, WalkStatus
 from pedipush.planning.executor_ports import (
     SE2,
     ControlFeedback,
@@ -117,6 +117,7 @@ class TaskPlanExecutor:
         self._predicted_center: np.ndarray | None = None
         self._reobserved = False
         self._observe_after_s = 0.0
+        self._walk_id = 0
 
     # ------------------------------------------------------------------ public
     @property
@@ -197,6 +198,18 @@ class TaskPlanExecutor:
         box = obj.box
         return float(np.dot(box.center - self._prim.path[0].center, self._prim.direction_vec))
 
+    def _walk(self, x: float, y: float, yaw: float, timeout_s: float) -> None:
+        """Ask the control task to walk (it owns every command to the robot)."""
+        self._walk_id += 1
+        goal = WalkGoal(x, y, yaw, stairs_mode=True, timeout_s=timeout_s)
+        self.request = ControlRequest(ControlMode.WALK, walk_goal=goal, walk_id=self._walk_id)
+
+    def _walk_status(self) -> WalkStatus:
+        """Status of the latest walk goal (RUNNING until the control task reports on it)."""
+        if self.feedback.walk_id != self._walk_id:
+            return WalkStatus(WalkState.RUNNING, "starting")
+        return self.feedback.walk_status
+
     def _follow(self, traj_name: str) -> bool:
         """Send the current point of the segment's ``traj_name`` path; True when it has ended."""
         assert self._seg is not None
@@ -219,9 +232,7 @@ class TaskPlanExecutor:
             if goal is None:
                 self._go(Phase.DONE, "plan complete")
                 return
-            self.robot.start_walk(
-                WalkGoal(goal.x, goal.y, goal.yaw, stairs_mode=True, timeout_s=self.settings.climb_timeout_s)
-            )
+            self._walk(goal.x, goal.y, goal.yaw, self.settings.climb_timeout_s)
             self._go(Phase.CLIMB, "plan complete; climbing the cleared stairs")
             return
         task = self._queue.pop(0)
@@ -254,9 +265,7 @@ class TaskPlanExecutor:
             self._fail_task_safely(f"no foot path: {e}")
             return
         pose = self._seg.body_pose
-        self.robot.start_walk(
-            WalkGoal(pose.x, pose.y, pose.yaw, stairs_mode=True, timeout_s=self.settings.walk_timeout_s)
-        )
+        self._walk(pose.x, pose.y, pose.yaw, self.settings.walk_timeout_s)
         self._go(
             Phase.ALIGN,
             f"leg {self._seg.leg}, segment {self._seg.push_from_m:.2f}→"
@@ -264,7 +273,7 @@ class TaskPlanExecutor:
         )
 
     def _on_align(self) -> None:
-        status = self.robot.walk_status()
+        status = self._walk_status()
         if status.state is WalkState.DONE:
             assert self._seg is not None
             self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, self._seg.approach.at(0.0))
@@ -368,17 +377,13 @@ class TaskPlanExecutor:
             pose = None if self._reobserved else self.tracker.reobservation_pose(oid)
             if pose is not None:
                 self._reobserved = True
-                self.robot.start_walk(
-                    WalkGoal(
-                        pose.x, pose.y, pose.yaw, stairs_mode=True, timeout_s=self.settings.walk_timeout_s
-                    )
-                )
+                self._walk(pose.x, pose.y, pose.yaw, self.settings.walk_timeout_s)
                 self._go(Phase.REOBSERVE, "object expected out of view; moving to re-observe")
             else:
                 self._go(Phase.EVALUATE, "no visual update; evaluating on the prediction")
 
     def _on_reobserve(self) -> None:
-        status = self.robot.walk_status()
+        status = self._walk_status()
         if status.finished or self._elapsed > self.settings.walk_timeout_s:
             self._go(Phase.OBSERVE, f"re-observation walk {status.state.value}")
 
@@ -411,7 +416,7 @@ class TaskPlanExecutor:
                 )
 
     def _on_climb(self) -> None:
-        status = self.robot.walk_status()
+        status = self._walk_status()
         if status.state is WalkState.DONE:
             self.climbed = True
             self._go(Phase.DONE, "climbed the staircase")

@@ -8,6 +8,7 @@ from typing import Protocol
 
 import numpy as np
 
+from hal.types import WalkGoal, WalkState, WalkStatus
 from pedipush.world.geometry import FloatArray
 from pedipush.world.model import WorldModel
 from pedipush.world.objects import MovablePrimitive
@@ -16,6 +17,7 @@ from pedipush.world.objects import MovablePrimitive
 class ControlMode(str, enum.Enum):
     STAND = "stand"  # four legs, a_L = a_R = 0
     TRIPOD = "tripod"  # one front leg manipulates, tracking ``foot_target``
+    WALK = "walk"  # the robot's own locomotion moves to ``walk_goal`` (no joint commands)
 
 
 @dataclass(frozen=True)
@@ -25,6 +27,8 @@ class ControlRequest:
     mode: ControlMode = ControlMode.STAND
     leg: str | None = None  # "fl" | "fr" in TRIPOD
     foot_target: FloatArray | None = None  # odom, in TRIPOD
+    walk_goal: WalkGoal | None = None  # in WALK
+    walk_id: int = 0  # increments with every new walk goal
 
 
 @dataclass(frozen=True)
@@ -37,6 +41,8 @@ class ControlFeedback:
     tripod_ready: bool = False  # body shifted, foot lifted: targets are being tracked
     standing: bool = True  # four feet down and loaded
     fell: bool = False
+    walk_id: int = 0  # the walk ``walk_status`` belongs to
+    walk_status: WalkStatus = WalkStatus(WalkState.IDLE)
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hal.fake import open_fake_backend
+from hal.types import WalkState, WalkStatus
 from pedipush.planning.executor import Phase, TaskOutcome, TaskPlanExecutor
 from pedipush.planning.executor_ports import (
     SE2,
@@ -133,29 +134,28 @@ def world_with_box(y: float = 0.0) -> tuple[WorldModel, int]:
     return w, oid
 
 
-def run(
-    ex: TaskPlanExecutor,
-    tracker: ScriptedTracker,
-    contact: bool = True,
-    foot_moves: bool = True,
-    max_ticks: int = 4000,
-) -> None:
+def run(ex: TaskPlanExecutor, tracker: ScriptedTracker, contact: bool = True, foot_moves: bool = True,
+        max_ticks: int = 4000) -> None:
+    """Plays the control task: walks via the robot, reports contact and stance feedback."""
     t = 0.0
+    walk_id = 0
+    status = WalkStatus(WalkState.IDLE)
     for _ in range(max_ticks):
         if ex.finished:
             return
         req = ex.request
-        standing = req.mode is ControlMode.STAND
-        foot = req.foot_target if req.foot_target is not None else None
+        if req.mode is ControlMode.WALK and req.walk_goal is not None and req.walk_id != walk_id:
+            ex.robot.start_walk(req.walk_goal)
+            walk_id, status = req.walk_id, WalkStatus(WalkState.RUNNING)
+        if status.state is WalkState.RUNNING:
+            status = ex.robot.walk_status()
+        foot = req.foot_target
         if foot is not None and not foot_moves and ex.phase is Phase.PUSH:
             foot = tracker.prim.contact_at(0.05) if tracker.prim else foot
-        ex.feedback = ControlFeedback(
-            t,
-            in_contact=contact and ex.phase is Phase.PUSH,
-            foot_position=foot,
-            tripod_ready=req.mode is ControlMode.TRIPOD,
-            standing=standing,
-        )
+        ex.feedback = ControlFeedback(t, in_contact=contact and ex.phase is Phase.PUSH, foot_position=foot,
+                                      tripod_ready=req.mode is ControlMode.TRIPOD,
+                                      standing=req.mode is not ControlMode.TRIPOD, walk_id=walk_id,
+                                      walk_status=status)
         if ex.phase is Phase.OBSERVE:
             tracker.see()
         ex.tick(t)
@@ -237,8 +237,7 @@ def test_stall_marks_static_and_returns_to_stance() -> None:
     assert rec.outcome is TaskOutcome.MARKED_STATIC
     assert w.get(oid).movability is Movability.STATIC
     phases = [t.target for t in ex.transitions]
-    assert phases.index(Phase.RETREAT) < phases.index(Phase.STAND_DOWN)
-    assert ex.request.mode is ControlMode.STAND
+    assert phases.index(Phase.RETREAT) < phases.index(Phase.STAND_DOWN) < phases.index(Phase.NEXT_TASK, 1)
 
 
 def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:
@@ -249,7 +248,8 @@ def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.NOT_CLEARED and "no foot path" in rec.reason
     assert ex.phase is Phase.DONE  # the run ends cleanly, robot still climbs
-    assert ex.request.mode is ControlMode.STAND
+    phases = [t.target for t in ex.transitions]
+    assert Phase.STAND_DOWN in phases and Phase.TRIPOD_ENTER not in phases  # four legs first
 
 
 def test_walk_failure_ends_task_with_reason() -> None:

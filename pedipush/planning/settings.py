@@ -1,0 +1,50 @@
+"""Foot path planning settings (the ``planning`` section of PedipushConfig)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+NonNegFloat = Annotated[float, Field(ge=0)]
+
+
+class PlanningConfig(BaseModel):
+    """Voxel A* / OMPL foot path planning, leg reach and time parameterisation.
+
+    Clearances: the foot is a sphere of ``foot_radius_m``; free-flight parts of a path keep at
+    least ``margin_m`` between the sphere and any geometry. Contact parts (lift-off from the
+    rest foothold, the engage segment onto the object face, the push itself, touchdown) may
+    touch but never penetrate.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    planner: Literal["astar", "ompl"] = "astar"
+    voxel_m: Annotated[float, Field(ge=0.005, le=0.1)] = 0.02
+    foot_radius_m: PositiveFloat = 0.036
+    margin_m: NonNegFloat = 0.01
+    push_height_m: PositiveFloat = 0.07  # foot centre above the tread the object rests on
+    standoff_m: PositiveFloat = 0.05  # pre-contact gap behind the push start (engage segment)
+    lift_m: PositiveFloat = 0.07  # vertical lift-off / touchdown at the rest foothold
+    grid_padding_m: NonNegFloat = 0.12  # grid bounds around start, goal and push path
+    grid_ceiling_m: PositiveFloat = 0.30  # grid top above the highest of start/goal/object top
+    wall_height_m: PositiveFloat = 0.9  # assumed wall height when the world model has walls
+    wall_thickness_m: PositiveFloat = 0.05
+    astar_weight: Annotated[float, Field(ge=1.0, le=5.0)] = 1.0  # 1 = optimal A*
+    max_expansions: Annotated[int, Field(ge=100)] = 200_000
+    ompl_algorithm: Literal["rrtconnect", "bitstar"] = "rrtconnect"
+    ompl_time_limit_s: PositiveFloat = 0.5
+    ompl_seed: int | None = 1  # None: OMPL's own random seed
+    foot_speed_m_s: PositiveFloat = 0.15
+    foot_accel_m_s2: PositiveFloat = 0.5
+    sample_dt_s: PositiveFloat = 0.02  # trajectory sample period (the policy rate)
+    smoothing_passes: Annotated[int, Field(ge=0, le=5)] = 2  # collision-checked corner cutting
+    return_reuses_approach: bool = False  # return = approach reversed when free (one search less)
+    # leg reach
+    max_push_segment_m: PositiveFloat = 0.30  # lateral foot travel from one stance
+    min_reach_margin_rad: NonNegFloat = 0.05  # joint-limit margin every path point must keep
+    leg_preference_rad: NonNegFloat = 0.05  # bonus for the leg on the far side of the push
+    foot_ahead_m: PositiveFloat = 0.55  # body centre → push contact along the stair axis
+    max_inward_m: NonNegFloat = 0.05  # how far the swing foot may cross the body centre line
