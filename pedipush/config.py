@@ -12,7 +12,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from hal.types import JOINT_NAMES
 from pedipush.control.settings import ControlSettings
+from pedipush.perception.settings import PerceptionConfig
 from pedipush.planning.settings import PlanningConfig
+from pedipush.planning.settings_executor import ExecutorSettings
 from pedipush.scene import Scene
 from pedipush.tracking.settings import TrackingConfig
 
@@ -128,6 +130,14 @@ class SpotConfig(Strict):
     state_stale_s: Annotated[float, Field(gt=0, le=1.0)] = 0.1  # robot state older than this is stale
 
 
+class EvalSettings(Strict):
+    """Success rules of shared/SCENES.md, made exact for simulation."""
+
+    edge_tolerance_m: Annotated[float, Field(gt=0)] = 0.05
+    tracking_tolerance_m: Annotated[float, Field(gt=0)] = 0.10
+    trial_timeout_s: Annotated[float, Field(gt=0)] = 400.0  # sim seconds
+
+
 class PedipushConfig(Strict):
     """The whole runtime configuration (defaults → --config FILE → --set a.b=c)."""
 
@@ -139,6 +149,9 @@ class PedipushConfig(Strict):
     planning: PlanningConfig = PlanningConfig()
     control: ControlSettings = ControlSettings()
     tracking: TrackingConfig = TrackingConfig()
+    perception: PerceptionConfig = PerceptionConfig()
+    executor: ExecutorSettings = ExecutorSettings()
+    eval: EvalSettings = EvalSettings()
 
 
 # --------------------------------------------------------------------------- loading and errors

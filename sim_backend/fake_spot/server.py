@@ -24,7 +24,7 @@ from bosdyn.api import (
 )
 
 from hal.registry import Backend
-from sim_backend.fake_spot import command, images, services
+from sim_backend.fake_spot import command, estop, images, services
 from sim_backend.fake_spot.certs import generate_tls
 from sim_backend.fake_spot.core import DEFAULT_SKEW_S, FakeSpotCore
 
@@ -60,7 +60,7 @@ class FakeSpotServer:
         directory_service_pb2_grpc.add_DirectoryServiceServicer_to_server(services.Directory(c), s)
         time_sync_service_pb2_grpc.add_TimeSyncServiceServicer_to_server(services.TimeSync(c), s)
         lease_service_pb2_grpc.add_LeaseServiceServicer_to_server(services.Lease(c), s)
-        estop_service_pb2_grpc.add_EstopServiceServicer_to_server(services.Estop(c), s)
+        estop_service_pb2_grpc.add_EstopServiceServicer_to_server(estop.Estop(c), s)
         power_service_pb2_grpc.add_PowerServiceServicer_to_server(services.Power(c), s)
         robot_id_service_pb2_grpc.add_RobotIdServiceServicer_to_server(services.RobotId(c), s)
         license_service_pb2_grpc.add_LicenseServiceServicer_to_server(services.License(c), s)
