@@ -101,6 +101,17 @@ class RigidBodyModel:
         self._kinematics(np.asarray(q, dtype=np.float64))
         return np.array([self.data.oMf[f].translation for f in self.foot_frames])
 
+    def leg_segments(self, q: npt.ArrayLike) -> FloatArray:
+        """(8, 2, 3) world segments hip→knee and knee→foot of every leg (for self-filtering)."""
+        self._kinematics(np.asarray(q, dtype=np.float64))
+        segs = []
+        for i, leg in enumerate(LEG_NAMES):
+            hy = self.data.oMi[self.model.getJointId(f"{leg}_hy")].translation
+            kn = self.data.oMi[self.model.getJointId(f"{leg}_kn")].translation
+            foot = self.data.oMf[self.foot_frames[i]].translation
+            segs += [(hy, kn), (kn, foot)]
+        return np.array(segs, dtype=np.float64)
+
     def foot_positions_body(self, joints: npt.ArrayLike) -> FloatArray:
         """(4, 3) foot sphere centres in the body frame for the 12 joint angles."""
         return self.foot_positions(self.fixed_base(joints))

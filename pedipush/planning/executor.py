@@ -92,7 +92,7 @@ class TaskPlanExecutor:
         planner: SegmentPlanner,
         settings: ExecutorSettings,
         plan_factory: Callable[[WorldModel], TaskPlan],
-        climb_goal: Callable[[WorldModel], SE2 | None] | None = None,
+        climb_goal: Callable[[WorldModel], list[SE2]] | None = None,
     ) -> None:
         self.robot, self.world, self.tracker, self.planner = robot, world, tracker, planner
         self.settings = settings
@@ -118,6 +118,7 @@ class TaskPlanExecutor:
         self._reobserved = False
         self._observe_after_s = 0.0
         self._walk_id = 0
+        self._climb_route: list[SE2] = []
 
     # ------------------------------------------------------------------ public
     @property
@@ -228,10 +229,11 @@ class TaskPlanExecutor:
 
     def _on_next_task(self) -> None:
         if not self._queue:
-            goal = self.climb_goal(self.world) if self.climb_goal and self.settings.climb else None
-            if goal is None:
+            self._climb_route = self.climb_goal(self.world) if self.climb_goal and self.settings.climb else []
+            if not self._climb_route:
                 self._go(Phase.DONE, "plan complete")
                 return
+            goal = self._climb_route.pop(0)
             self._walk(goal.x, goal.y, goal.yaw, self.settings.climb_timeout_s)
             self._go(Phase.CLIMB, "plan complete; climbing the cleared stairs")
             return
@@ -417,7 +419,11 @@ class TaskPlanExecutor:
 
     def _on_climb(self) -> None:
         status = self._walk_status()
-        if status.state is WalkState.DONE:
+        if status.state is WalkState.DONE and self._climb_route:
+            goal = self._climb_route.pop(0)
+            self._walk(goal.x, goal.y, goal.yaw, self.settings.climb_timeout_s)
+            self._phase_t0 = self._now
+        elif status.state is WalkState.DONE:
             self.climbed = True
             self._go(Phase.DONE, "climbed the staircase")
         elif status.state is WalkState.FAILED or self._elapsed > self.settings.climb_timeout_s:

@@ -18,21 +18,24 @@ log = logging.getLogger(__name__)
 class PushState:
     """One push in progress (or finished, awaiting vision).
 
-    ``start_box`` is the object's box when the push began; ``distance_m`` how far along the
-    primitive the object is predicted to have moved; ``contact_seen``: the foot reported
+    ``start_box`` is the object's box when the push began, ``start_m`` where that box lies
+    along the primitive (non-zero for the later segments or retries of a long push);
+    ``distance_m`` is how far along the primitive the object is predicted to be (measured from
+    the primitive's start, like the foot projection); ``contact_seen``: the foot reported
     contact at least once.
     """
 
     primitive: MovablePrimitive
     start_box: OrientedBox
     distance_m: float = 0.0
+    start_m: float = 0.0
     contact_seen: bool = False
     in_contact: bool = False
     ended: bool = False
 
     def box(self) -> OrientedBox:
-        """Predicted box: the start box translated by ``distance_m`` along the primitive."""
-        return self.start_box.translated(self.primitive.direction_vec * self.distance_m)
+        """Predicted box: the start box moved along the primitive to ``distance_m``."""
+        return self.start_box.translated(self.primitive.direction_vec * (self.distance_m - self.start_m))
 
     @property
     def fraction(self) -> float:
@@ -53,6 +56,12 @@ class Predictor(Protocol):
     def begin(self, box: OrientedBox, primitive: MovablePrimitive) -> PushState: ...
     def contact(self, state: PushState, foot_position: npt.ArrayLike) -> PushState: ...
     def end(self, state: PushState) -> PushState: ...
+
+
+def _begin(box: OrientedBox, primitive: MovablePrimitive) -> PushState:
+    """A push starting wherever ``box`` already is along ``primitive`` (never behind its start)."""
+    d0 = max(0.0, float(np.dot(box.center - primitive.path[0].center, primitive.direction_vec)))
+    return PushState(primitive=primitive, start_box=box, distance_m=d0, start_m=d0)
 
 
 def _max_distance(primitive: MovablePrimitive) -> float:
@@ -79,7 +88,7 @@ class ProprioceptivePredictor:
         self.contact_offset_m = float(contact_offset_m)
 
     def begin(self, box: OrientedBox, primitive: MovablePrimitive) -> PushState:
-        return PushState(primitive=primitive, start_box=box)
+        return _begin(box, primitive)
 
     def contact(self, state: PushState, foot_position: npt.ArrayLike) -> PushState:
         foot = np.asarray(foot_position, dtype=np.float64)
@@ -103,13 +112,14 @@ class OpenLoopPredictor:
     name = "open_loop"
 
     def begin(self, box: OrientedBox, primitive: MovablePrimitive) -> PushState:
-        return PushState(primitive=primitive, start_box=box)
+        return _begin(box, primitive)
 
     def contact(self, state: PushState, foot_position: npt.ArrayLike) -> PushState:
         return replace(state, contact_seen=True, in_contact=True)
 
     def end(self, state: PushState) -> PushState:
-        return replace(state, distance_m=state.primitive.length_m, in_contact=False, ended=True)
+        end = max(state.primitive.length_m, state.start_m)
+        return replace(state, distance_m=end, in_contact=False, ended=True)
 
 
 def make_predictor(name: str, contact_offset_m: float) -> Predictor:

@@ -342,7 +342,7 @@ class Tracker:
         delta = state.distance_m - old.distance_m
         blind = self.predictor.name == "open_loop" or not state.contact_seen
         t.filter.predict(self._dxy(state.primitive.direction_vec * delta), sigma_m=0.0)
-        t.filter.push_noise(state.distance_m, self.cfg.filter_open_loop_sigma_m if blind else 0.0)
+        t.filter.push_noise(state.distance_m - state.start_m, self.cfg.filter_open_loop_sigma_m if blind else 0.0)
         t.push, t.pending = None, state
         box = state.box()
         self.world.update_object(object_id, "push_end", predicted_box=box,

@@ -173,7 +173,7 @@ def make(world: WorldModel, tracker: ScriptedTracker, planner: Planner, **settin
         planner,
         ExecutorSettings(**settings),
         plan_factory=plan_tasks,
-        climb_goal=lambda w: SE2(3.0, 0.0, 0.0),
+        climb_goal=lambda w: [SE2(0.4, 0.0, 0.0), SE2(3.0, 0.0, 0.0)],
     )
     return ex, backend
 

@@ -1,0 +1,139 @@
+"""The control task: state → contact estimator → policy → joint command (or the robot's own walk)."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+
+import numpy as np
+
+from hal.errors import StaleDataError
+from hal.protocols import Robot
+from hal.types import RobotState, WalkState, WalkStatus, tilt_deg
+from pedipush.control.contact import ResidualContactEstimator
+from pedipush.control.observation import ObservationBuilder
+from pedipush.control.pedipulator import Pedipulator
+from pedipush.control.rigid_body import RigidBodyModel
+from pedipush.planning.executor_ports import ControlFeedback, ControlMode, ControlRequest
+from pedipush.runtime.scheduler import Mailbox
+
+log = logging.getLogger(__name__)
+
+#: a body tilt beyond this is a fall
+FALL_TILT_DEG = 40.0
+#: policies without phases (learned) are taken as ready / standing after these times
+READY_AFTER_S = 1.5
+STANDING_AFTER_S = 1.0
+
+
+class ControlTask:
+    """Owns every command to the robot.
+
+    In STAND and TRIPOD it runs the pedipulation policy in joint control; in WALK it leaves
+    joint control once and hands the robot to its own locomotion (``start_walk``), reporting
+    the walk's status back. Feedback goes to ``feedback`` (a latest-value mailbox).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        policy: Pedipulator,
+        estimator: ResidualContactEstimator,
+        builder: ObservationBuilder,
+        rigid: RigidBodyModel,
+        request: Callable[[], ControlRequest],
+        on_state: Callable[[RobotState], None] | None = None,
+    ) -> None:
+        self.robot, self.policy, self.estimator = robot, policy, estimator
+        self.builder, self.rigid = builder, rigid
+        self.request = request
+        self.on_state = on_state
+        self.feedback: Mailbox[ControlFeedback] = Mailbox()
+        self.latest_state: Mailbox[RobotState] = Mailbox()
+        self.in_joint_control = False
+        self.stale_ticks = 0
+        self.commands_sent = 0
+        self._walk_id = 0
+        self._walk_status = WalkStatus(WalkState.IDLE)
+        self._mode: ControlMode | None = None
+        self._mode_t0 = 0.0
+        self._leg: str | None = None
+
+    def tick(self, now_s: float) -> None:
+        try:
+            state = self.robot.read_state()
+        except StaleDataError as e:
+            self.stale_ticks += 1
+            log.warning("control: stale robot state, tick skipped (%s)", e)
+            return
+        self.latest_state.put(state)
+        if self.on_state is not None:
+            self.on_state(state)
+        req = self.request()
+        if req.mode is not self._mode or req.leg != self._leg:
+            self._mode, self._leg, self._mode_t0 = req.mode, req.leg, now_s
+        if req.mode is ControlMode.WALK:
+            self._walk(req)
+            self._publish(state, now_s, in_contact=False, foot=None, ready=False, standing=True)
+            return
+        if not self.in_joint_control:
+            self.robot.enter_joint_control()
+            self.policy.reset()
+            self.estimator.reset()
+            self.in_joint_control = True
+        leg = req.leg if req.mode is ControlMode.TRIPOD else None
+        self.estimator.set_leg(leg)
+        contact = self.estimator.update(state)
+        obs = self.builder.build(state, req.foot_target if leg else None, leg)
+        self.robot.send_joint_command(self.policy.act(obs))
+        self.commands_sent += 1
+        foot = None
+        if leg is not None:
+            fb = self.rigid.foot_positions_body(state.joints.position)[("fl", "fr").index(leg)]
+            foot = state.body.rotation() @ fb + state.body.position
+        phase = getattr(getattr(self.policy, "phase", None), "value", None)
+        held = now_s - self._mode_t0
+        ready = phase == "swing" if phase is not None else held >= READY_AFTER_S
+        standing = phase == "stand" if phase is not None else held >= STANDING_AFTER_S
+        self._publish(
+            state,
+            now_s,
+            contact.in_contact and leg is not None,
+            foot,
+            ready and req.mode is ControlMode.TRIPOD,
+            standing and req.mode is ControlMode.STAND,
+        )
+
+    def _walk(self, req: ControlRequest) -> None:
+        if req.walk_id != self._walk_id and req.walk_goal is not None:
+            if self.in_joint_control:
+                self.robot.exit_joint_control()
+                self.in_joint_control = False
+            self.robot.start_walk(req.walk_goal)
+            self._walk_id = req.walk_id
+            self._walk_status = WalkStatus(WalkState.RUNNING, "started")
+        if self._walk_status.state is WalkState.RUNNING:
+            self._walk_status = self.robot.walk_status()
+
+    def _publish(
+        self,
+        state: RobotState,
+        now_s: float,
+        in_contact: bool,
+        foot: np.ndarray | None,
+        ready: bool,
+        standing: bool,
+    ) -> None:
+        fell = tilt_deg(state.body.quaternion) > FALL_TILT_DEG
+        self.feedback.put(
+            ControlFeedback(
+                stamp_s=now_s,
+                in_contact=in_contact,
+                foot_position=foot,
+                tripod_ready=ready,
+                standing=standing,
+                fell=fell,
+                walk_id=self._walk_id,
+                walk_status=self._walk_status,
+            )
+        )
