@@ -68,5 +68,6 @@ def trial_summary(scene: str, result: RunResult, objects: list[dict[str, Any]]) 
             }
             for k, v in result.rates.items()
         },
+        "perception_errors": result.perception_errors,
         "out_dir": str(result.out_dir) if result.out_dir else None,
     }

@@ -235,7 +235,8 @@ class TaskPlanExecutor:
                 return
             goal = self._climb_route.pop(0)
             self._walk(goal.x, goal.y, goal.yaw, self.settings.climb_timeout_s)
-            self._go(Phase.CLIMB, "plan complete; climbing the cleared stairs")
+            route = " → ".join(f"({p.x:.2f}, {p.y:.2f})" for p in [goal, *self._climb_route])
+            self._go(Phase.CLIMB, f"plan complete; climbing the cleared stairs via {route}")
             return
         task = self._queue.pop(0)
         self._rec = TaskRecord(task)

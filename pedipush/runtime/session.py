@@ -61,6 +61,7 @@ class RunResult:
     world: WorldModel
     initial_ids: dict[int, OrientedBox] = field(default_factory=dict)
     out_dir: Path | None = None
+    perception_errors: int = 0  # frames dropped because perception failed on them
 
 
 class PushSession:
@@ -99,6 +100,7 @@ class PushSession:
         )
         self.recorder = Recorder(self.opts.out_dir, rerun=self.opts.rerun) if self.opts.out_dir else None
         self._frames_with_stairs = 0
+        self.perception_errors = 0
         self._terrain_set = False
         self._n_transitions = 0
         self._initial: dict[int, OrientedBox] = {}
@@ -152,7 +154,14 @@ class PushSession:
         if state is not None:
             q = self.rigid.config(state.body.position, state.body.quaternion, state.joints.position)
             robot_pts = self.rigid.leg_segments(q)
-        result = self.perception.process(frame, robot_points=robot_pts)
+        try:
+            result = self.perception.process(frame, robot_points=robot_pts)
+        except (ValueError, ArithmeticError, IndexError, RuntimeError) as e:
+            # a bad frame must not stop the robot: drop it, say so, count it in the summary
+            self.perception_errors += 1
+            log.error("perception failed on the frame at t=%.2f, frame dropped: %s: %s", frame.stamp_s,
+                      type(e).__name__, e, exc_info=log.isEnabledFor(logging.DEBUG))
+            return
         if result.staircase is not None:
             self.world.set_staircase(result.staircase)
             if result.ground_z is not None:
@@ -251,6 +260,7 @@ class PushSession:
             sim_time_s=self.backend.clock.now_s() - t0,
             wall_time_s=time.perf_counter() - t0_wall,
             rates=sched.rates.report(),
+            perception_errors=self.perception_errors,
             records=list(ex.records),
             world=self.world,
             initial_ids=dict(self._initial),
