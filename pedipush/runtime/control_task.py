@@ -42,6 +42,7 @@ class ControlTask:
         builder: ObservationBuilder,
         rigid: RigidBodyModel,
         request: Callable[[], ControlRequest],
+        policy_every: int = 1,
         on_state: Callable[[RobotState], None] | None = None,
     ) -> None:
         self.robot, self.policy, self.estimator = robot, policy, estimator
@@ -58,8 +59,14 @@ class ControlTask:
         self._mode: ControlMode | None = None
         self._mode_t0 = 0.0
         self._leg: str | None = None
+        self.policy_every = max(1, int(policy_every))
+        self._tick = 0
+        self._req = ControlRequest()
+        self._contact = False
 
     def tick(self, now_s: float) -> None:
+        """One state-stream tick: the contact estimator every tick, the policy every
+        ``policy_every`` ticks (e.g. 250 Hz estimator, 50 Hz policy)."""
         try:
             state = self.robot.read_state()
         except StaleDataError as e:
@@ -69,21 +76,32 @@ class ControlTask:
         self.latest_state.put(state)
         if self.on_state is not None:
             self.on_state(state)
-        req = self.request()
+        policy_tick = self._tick % self.policy_every == 0
+        self._tick += 1
+        if policy_tick:
+            self._req = self.request()
+        req = self._req
         if req.mode is not self._mode or req.leg != self._leg:
             self._mode, self._leg, self._mode_t0 = req.mode, req.leg, now_s
         if req.mode is ControlMode.WALK:
-            self._walk(req)
-            self._publish(state, now_s, in_contact=False, foot=None, ready=False, standing=True)
+            if policy_tick:
+                self._walk(req)
+                self._publish(state, now_s, in_contact=False, foot=None, ready=False, standing=True)
             return
         if not self.in_joint_control:
             self.robot.enter_joint_control()
             self.policy.reset()
             self.estimator.reset()
             self.in_joint_control = True
+            policy_tick = True
         leg = req.leg if req.mode is ControlMode.TRIPOD else None
-        self.estimator.set_leg(leg)
-        contact = self.estimator.update(state)
+        # the estimator watches the leg that is really off the ground (before lift-off the
+        # foot's ground reaction would read as contact); policies without phases: the request
+        lifted = getattr(self.policy, "swing_leg", leg) if leg is not None else None
+        self.estimator.set_leg(lifted)
+        self._contact = self.estimator.update(state).in_contact and lifted is not None
+        if not policy_tick:
+            return
         obs = self.builder.build(state, req.foot_target if leg else None, leg)
         self.robot.send_joint_command(self.policy.act(obs))
         self.commands_sent += 1
@@ -95,14 +113,8 @@ class ControlTask:
         held = now_s - self._mode_t0
         ready = phase == "swing" if phase is not None else held >= READY_AFTER_S
         standing = phase == "stand" if phase is not None else held >= STANDING_AFTER_S
-        self._publish(
-            state,
-            now_s,
-            contact.in_contact and leg is not None,
-            foot,
-            ready and req.mode is ControlMode.TRIPOD,
-            standing and req.mode is ControlMode.STAND,
-        )
+        self._publish(state, now_s, self._contact, foot, ready and req.mode is ControlMode.TRIPOD,
+                      standing and req.mode is ControlMode.STAND)
 
     def _walk(self, req: ControlRequest) -> None:
         if req.walk_id != self._walk_id and req.walk_goal is not None:

@@ -95,9 +95,12 @@ class PushSession:
             plan_factory=self._make_plan,
             climb_goal=self._climb_goal,
         )
-        self.control = ControlTask(
-            backend.robot, self.policy, self.estimator, self.builder, self.rigid, request=self._request_value
-        )
+        rates = cfg.runtime.rates_hz
+        #: the control task runs at the contact estimator's rate; the policy at the control rate
+        self.control_rate_hz = max(rates.control, cfg.control.contact.rate_hz)
+        self.control = ControlTask(backend.robot, self.policy, self.estimator, self.builder, self.rigid,
+                                   request=self._request_value,
+                                   policy_every=round(self.control_rate_hz / rates.control))
         self.recorder = Recorder(self.opts.out_dir, rerun=self.opts.rerun) if self.opts.out_dir else None
         self._frames_with_stairs = 0
         self.perception_errors = 0
@@ -232,7 +235,7 @@ class PushSession:
     def run(self) -> RunResult:
         rates = self.cfg.runtime.rates_hz
         tasks = [
-            Task("control", rates.control, self.control.tick, "control"),
+            Task("control", self.control_rate_hz, self.control.tick, "control"),
             Task("executor", rates.executor, self._executor_tick, "executor"),
             Task("perception", rates.perception, self._perception_tick, "perception"),
         ]

@@ -70,12 +70,9 @@ def test_dynamics_parity_mass_matrix_bias_and_com(models: tuple) -> None:
         # qvel = T v  ⇒  qacc = T a + Ṫ v with Ṫ v = (R (ω × v_lin), 0): b_pin = Tᵀ (b_mj + M_mj Ṫ v).
         tdot_v = np.zeros(m.nv)
         tdot_v[0:3] = r @ np.cross(v[3:6], v[0:3])
-        np.testing.assert_allclose(t.T @ (d.qfrc_bias + mj_m @ tdot_v), rb.nonlinear_effects(q, v),
-                                   atol=1e-7)
-        np.testing.assert_allclose(rb.rnea(q, v, np.zeros(m.nv)), rb.nonlinear_effects(q, v),
-                                   atol=1e-9)
-        np.testing.assert_allclose(d.subtree_com[m.body(names.ROBOT_ROOT_BODY).id], rb.com(q),
-                                   atol=1e-9)
+        np.testing.assert_allclose(t.T @ (d.qfrc_bias + mj_m @ tdot_v), rb.nonlinear_effects(q, v), atol=1e-7)
+        np.testing.assert_allclose(rb.rnea(q, v, np.zeros(m.nv)), rb.nonlinear_effects(q, v), atol=1e-9)
+        np.testing.assert_allclose(d.subtree_com[m.body(names.ROBOT_ROOT_BODY).id], rb.com(q), atol=1e-9)
 
 
 def test_jacobian_matches_finite_difference_and_ik_inverts_fk(models: tuple) -> None:
@@ -87,10 +84,11 @@ def test_jacobian_matches_finite_difference_and_ik_inverts_fk(models: tuple) -> 
         for k in range(3):
             dq = np.zeros(12)
             dq[3 * leg + k] = 1e-6
-            fd[:, k] = (rb.foot_positions_body(joints + dq)[leg]
-                        - rb.foot_positions_body(joints - dq)[leg]) / 2e-6
+            fd[:, k] = (
+                rb.foot_positions_body(joints + dq)[leg] - rb.foot_positions_body(joints - dq)[leg]
+            ) / 2e-6
         np.testing.assert_allclose(jac, fd, atol=1e-6)
         target = rb.foot_positions_body(joints)[leg]
         sol, err = rb.leg_ik(leg, target, np.array([0.0, 1.04, -1.8] * 4))
         assert err < 1e-6
-        np.testing.assert_allclose(sol, joints[3 * leg: 3 * leg + 3], atol=1e-4)
+        np.testing.assert_allclose(sol, joints[3 * leg : 3 * leg + 3], atol=1e-4)

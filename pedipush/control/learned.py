@@ -1,0 +1,202 @@
+"""LearnedPedipulator: a TorchScript/ONNX policy with a YAML sidecar, guarded at the output."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from hal.types import JOINT_NAMES, NUM_JOINTS, FloatArray, JointCommand
+from pedipush.config import ConfigError, RobotConfig, read_yaml, validate_model
+from pedipush.control.observation import OBS_TERMS, Observation
+from pedipush.control.pedipulator import JointLimits
+from pedipush.control.settings import LearnedSettings
+
+log = logging.getLogger(__name__)
+
+_JOINT_TERMS = ("joint_pos", "joint_vel", "last_action")
+
+
+def spot_joint_name(name: str) -> str:
+    """Accept "fl.hx", "fl_hx", "fl_hx_joint", "front_left_hip_x" spellings → "fl.hx"."""
+    n = name.strip().lower().removesuffix("_joint").replace("_", ".")
+    long = {"front.left.": "fl.", "front.right.": "fr.", "rear.left.": "hl.", "rear.right.": "hr.",
+            "hind.left.": "hl.", "hind.right.": "hr."}  # fmt: skip
+    for k, v in long.items():
+        if n.startswith(k):
+            n = v + n[len(k) :]
+    n = n.replace("hip.x", "hx").replace("hip.y", "hy").replace("knee", "kn")
+    if n not in JOINT_NAMES:
+        raise ValueError(f"unknown joint name {name!r}")
+    return n
+
+
+class PolicySidecar(BaseModel):
+    """The YAML file next to a policy: how to feed it and how to read its actions."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    format: Literal["torchscript", "onnx"] | None = None  # None: from the file suffix
+    observation_terms: list[str] = Field(default_factory=lambda: list(OBS_TERMS))
+    observation_scales: dict[str, float] = Field(default_factory=dict)
+    observation_clip: Annotated[float, Field(gt=0)] = 100.0
+    height_scan_points: Annotated[int, Field(ge=0)] | None = None  # must match control.height_scan
+    joint_order: list[str]  # the policy's joint order (Isaac Lab groups by joint type)
+    default_pose: list[float]  # in the policy's joint order
+    action_scale: Annotated[float, Field(gt=0)] = 0.5
+    action_clip: Annotated[float, Field(gt=0)] = 100.0
+    kp: float | list[float] = 60.0  # scalar or per joint in the policy's order
+    kd: float | list[float] = 1.5
+    control_rate_hz: Annotated[float, Field(gt=0)] = 50.0
+
+    @model_validator(mode="after")
+    def _check(self) -> PolicySidecar:
+        for t in self.observation_terms:
+            if t not in OBS_TERMS:
+                raise ValueError(f"unknown observation term {t!r}; known: {list(OBS_TERMS)}")
+        for t in self.observation_scales:
+            if t not in OBS_TERMS:
+                raise ValueError(f"observation_scales: unknown term {t!r}")
+        names = [spot_joint_name(n) for n in self.joint_order]
+        if sorted(names) != sorted(JOINT_NAMES):
+            raise ValueError(f"joint_order must be a permutation of Spot's 12 joints, got {names}")
+        for key in ("default_pose", "kp", "kd"):
+            v = getattr(self, key)
+            if isinstance(v, list) and len(v) != NUM_JOINTS:
+                raise ValueError(f"{key} must have {NUM_JOINTS} values, got {len(v)}")
+        return self
+
+    def policy_to_spot(self) -> np.ndarray:
+        """Index array p with spot_vec = policy_vec[p] (p[i] = policy index of Spot joint i)."""
+        names = [spot_joint_name(n) for n in self.joint_order]
+        return np.array([names.index(j) for j in JOINT_NAMES])
+
+
+def load_sidecar(path: Path | str) -> PolicySidecar:
+    return validate_model(PolicySidecar, read_yaml(path), str(path))
+
+
+def _load_network(path: Path, fmt: str, threads: int) -> Callable[[FloatArray], FloatArray]:
+    if fmt == "torchscript":
+        import torch
+
+        torch.set_num_threads(threads)
+        module = torch.jit.load(str(path), map_location="cpu")
+        module.eval()
+
+        def run_torch(x: FloatArray) -> FloatArray:
+            with torch.inference_mode():
+                y = module(torch.from_numpy(x.astype(np.float32)).unsqueeze(0))
+            return np.asarray(y.squeeze(0).numpy(), dtype=np.float64)
+
+        return run_torch
+    try:
+        import onnxruntime as ort
+    except ImportError as e:
+        raise ConfigError(
+            str(path), "format", "ONNX policies need onnxruntime (pip install onnxruntime)"
+        ) from e
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = threads
+    sess = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+    in_name = sess.get_inputs()[0].name
+
+    def run_onnx(x: FloatArray) -> FloatArray:
+        out: Any = sess.run(None, {in_name: x.astype(np.float32)[None, :]})[0]
+        return np.asarray(out, dtype=np.float64).reshape(-1)
+
+    return run_onnx
+
+
+class LearnedPedipulator:
+    """Runs a learned pedipulation policy; NaN or wrong-shaped output → safe stand."""
+
+    def __init__(
+        self,
+        settings: LearnedSettings,
+        robot: RobotConfig,
+        height_scan_points: int,
+        control_rate_hz: float | None = None,
+    ) -> None:
+        if settings.policy_path is None:
+            raise ConfigError("control.learned", "policy_path", "no policy file configured")
+        path = Path(settings.policy_path)
+        if not path.is_file():
+            raise ConfigError(str(path), "", "policy file not found")
+        side_path = Path(settings.sidecar_path) if settings.sidecar_path else path.with_suffix(".yaml")
+        self.sidecar = load_sidecar(side_path)
+        sc = self.sidecar
+        if "height_scan" in sc.observation_terms and sc.height_scan_points not in (None, height_scan_points):
+            raise ConfigError(
+                str(side_path),
+                "height_scan_points",
+                f"policy expects {sc.height_scan_points} scan points, config gives {height_scan_points}",
+            )
+        if control_rate_hz is not None and abs(control_rate_hz - sc.control_rate_hz) > 1e-6:
+            raise ConfigError(
+                str(side_path),
+                "control_rate_hz",
+                f"policy runs at {sc.control_rate_hz} Hz, runtime control rate is {control_rate_hz} Hz",
+            )
+        fmt = sc.format or ("onnx" if path.suffix == ".onnx" else "torchscript")
+        self._net = _load_network(path, fmt, settings.torch_threads)
+        self.limits = JointLimits(robot)
+        self._p2s = sc.policy_to_spot()  # spot = policy[p2s]
+        self._s2p = np.argsort(self._p2s)  # policy = spot[s2p]
+        self.default_spot = np.asarray(sc.default_pose, dtype=np.float64)[self._p2s]
+        self.kp_spot = self._per_joint(sc.kp)
+        self.kd_spot = self._per_joint(sc.kd)
+        self.last_action = np.zeros(NUM_JOINTS)  # policy order
+        self.guard_trips = 0
+
+    def _per_joint(self, v: float | list[float]) -> FloatArray:
+        if isinstance(v, list):
+            return np.asarray(v, dtype=np.float64)[self._p2s]
+        return np.full(NUM_JOINTS, float(v))
+
+    def reset(self) -> None:
+        self.last_action = np.zeros(NUM_JOINTS)
+
+    def observation_vector(self, obs: Observation) -> FloatArray:
+        """The network input: sidecar terms, Spot → policy joint order, scaled and clipped."""
+        parts = []
+        for t in self.sidecar.observation_terms:
+            if t == "last_action":
+                v = self.last_action
+            elif t == "joint_pos":
+                v = (obs.joint_pos - self.default_spot)[self._s2p]
+            elif t in _JOINT_TERMS:
+                v = obs.term(t)[self._s2p]
+            else:
+                v = obs.term(t)
+            parts.append(v * self.sidecar.observation_scales.get(t, 1.0))
+        x = np.concatenate(parts)
+        return np.clip(x, -self.sidecar.observation_clip, self.sidecar.observation_clip)
+
+    def act(self, observation: Observation) -> JointCommand:
+        x = self.observation_vector(observation)
+        stamp = observation.state.stamp_s
+        if not np.isfinite(x).all():
+            return self._trip(stamp, "non-finite observation")
+        y = self._net(x)
+        if y.shape != (NUM_JOINTS,):
+            return self._trip(stamp, f"policy output shape {y.shape}, expected ({NUM_JOINTS},)")
+        if not np.isfinite(y).all():
+            return self._trip(stamp, "non-finite policy output")
+        a = np.clip(y, -self.sidecar.action_clip, self.sidecar.action_clip)
+        self.last_action = a
+        q_target = self.limits.clamp_position(self.default_spot + self.sidecar.action_scale * a[self._p2s])
+        return JointCommand(
+            position=q_target, velocity=np.zeros(NUM_JOINTS), load=np.zeros(NUM_JOINTS),
+            kp=self.kp_spot, kd=self.kd_spot, stamp_s=stamp,
+        )  # fmt: skip
+
+    def _trip(self, stamp: float, why: str) -> JointCommand:
+        self.guard_trips += 1
+        log.warning("learned policy guard: %s → safe stand", why)
+        self.last_action = np.zeros(NUM_JOINTS)
+        return self.limits.stand_command(stamp)

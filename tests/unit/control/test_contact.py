@@ -1,0 +1,113 @@
+"""ResidualContactEstimator on exact synthetic data (fixed base, known external joint torque)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hal.types import BodyState, JointState, RobotState
+from pedipush.config import load_config
+from pedipush.control.contact import ResidualContactEstimator, threshold_from_noise
+from pedipush.control.pedipulator import JointLimits
+from pedipush.control.rigid_body import RigidBodyModel
+from pedipush.control.settings import ContactSettings
+
+RATE = 250.0
+
+
+@pytest.fixture(scope="module")
+def rb() -> RigidBodyModel:
+    return RigidBodyModel()
+
+
+def _trajectory(rb: RigidBodyModel, t: float, tau_ext: np.ndarray) -> RobotState:
+    """fr leg swinging sinusoidally with the base held still; τ_meas = RNEA − τ_ext."""
+    q0 = np.array(load_config().robot.standing_pose.per_joint())
+    w = 2 * np.pi * 0.7
+    amp = np.array([0.2, 0.3, 0.25])
+    q, v, a = q0.copy(), np.zeros(12), np.zeros(12)
+    q[3:6] += amp * np.sin(w * t)
+    v[3:6] = amp * w * np.cos(w * t)
+    a[3:6] = -amp * w * w * np.sin(w * t)
+    qp = rb.config([0, 0, 0.6], [1, 0, 0, 0], q)
+    tau = rb.rnea(qp, np.concatenate([np.zeros(6), v]), np.concatenate([np.zeros(6), a]))[6:]
+    tau[3:6] -= tau_ext
+    return RobotState(
+        t, JointState(q, v, tau), BodyState([0, 0, 0.6], [1, 0, 0, 0], np.zeros(3), np.zeros(3))
+    )
+
+
+def _run(
+    rb: RigidBodyModel, settings: ContactSettings, t_on: float, tau_ext: np.ndarray, duration: float = 1.0
+) -> tuple[list[float], list[bool], np.ndarray]:
+    est = ResidualContactEstimator(settings, rb, JointLimits(load_config().robot))
+    est.reset("fr")
+    norms, flags, last = [], [], np.zeros(3)
+    for k in range(int(duration * RATE)):
+        t = k / RATE
+        e = est.update(_trajectory(rb, t, tau_ext if t >= t_on else np.zeros(3)))
+        norms.append(e.residual_norm_nm)
+        flags.append(e.in_contact)
+        last = e.residual_nm
+    return norms, flags, last
+
+
+@pytest.mark.parametrize("method", ["momentum_observer", "residual"])
+def test_estimator_recovers_external_torque_and_detects(rb: RigidBodyModel, method: str) -> None:
+    s = ContactSettings(method=method, threshold_nm=1.0, window_s=0.02, observer_gain_per_s=50.0)
+    tau_ext = np.array([1.5, -2.0, 1.0])
+    norms, flags, last = _run(rb, s, 0.5, tau_ext)
+    free = norms[5 : int(0.5 * RATE)]
+    print(f"\n{method}: free-motion residual max {max(free):.4f} N·m, final {np.round(last, 3)}")
+    assert max(free) < 0.2  # exact data: only the finite-difference lag of the residual variant
+    assert not any(flags[: int(0.5 * RATE)])
+    np.testing.assert_allclose(last, tau_ext, atol=0.1)  # both variants report τ_ext itself
+    first = flags.index(True) / RATE - 0.5
+    print(f"{method}: detection delay {first * 1e3:.0f} ms for |τ_ext| = {np.linalg.norm(tau_ext):.2f} N·m")
+    assert 0.02 <= first <= 0.1  # the 20 ms sustain window is honoured, and detection is quick
+
+
+def test_window_rejects_short_spikes_and_releases(rb: RigidBodyModel) -> None:
+    s = ContactSettings(threshold_nm=1.0, window_s=0.04, release_s=0.04, observer_gain_per_s=200.0)
+    est = ResidualContactEstimator(s, rb, JointLimits(load_config().robot))
+    est.reset("fr")
+    flags = []
+    for k in range(int(0.6 * RATE)):
+        t = k / RATE
+        spike = 0.1 <= t < 0.112  # 12 ms spike: shorter than the window
+        hold = 0.3 <= t < 0.45
+        ext = np.array([0.0, 3.0, 0.0]) if (spike or hold) else np.zeros(3)
+        flags.append(est.update(_trajectory(rb, t, ext)).in_contact)
+    assert not any(flags[: int(0.3 * RATE)])
+    assert any(flags[int(0.3 * RATE) : int(0.45 * RATE)])
+    assert not flags[-1]
+
+
+def test_no_leg_and_masked_joints(rb: RigidBodyModel) -> None:
+    limits = JointLimits(load_config().robot)
+    est = ResidualContactEstimator(ContactSettings(), rb, limits)
+    est.reset(None)
+    assert not est.update(_trajectory(rb, 0.0, np.zeros(3))).in_contact
+    est.reset("fr")
+    st = _trajectory(rb, 0.0, np.zeros(3))
+    q = np.array(st.joints.position)
+    q[5] = limits.upper[5] - 0.01  # fr knee at its limit
+    st2 = RobotState(0.01, JointState(q, st.joints.velocity, st.joints.load), st.body)
+    est.update(st)
+    e = est.update(st2)
+    assert e.masked == (False, False, True) and e.residual_nm[2] == 0.0
+    with pytest.raises(ValueError):
+        est.reset("xx")
+    with pytest.raises(ValueError, match="time did not advance"):
+        est.update(st2)
+
+
+def test_threshold_from_noise() -> None:
+    s = ContactSettings(noise_floor_factor=1.5, min_threshold_nm=0.3)
+    rng = np.random.default_rng(0)
+    norms = np.abs(rng.normal(0, 0.2, 10000))
+    thr = threshold_from_noise(norms, s)
+    assert thr == pytest.approx(1.5 * np.percentile(norms, 99.9))
+    assert threshold_from_noise(np.full(100, 0.01), s) == 0.3
+    with pytest.raises(ValueError):
+        threshold_from_noise([0.1] * 10, s)
