@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from hal.types import NUM_JOINTS, FloatArray, JointCommand, quat_to_matrix, quat_yaw, tilt_deg, yaw_to_quat
+from hal.types import NUM_JOINTS, FloatArray, JointCommand, quat_to_matrix, quat_yaw, yaw_to_quat
 from pedipush.config import RobotConfig
 from pedipush.control.observation import Observation
 from pedipush.control.pedipulator import JointLimits
@@ -105,11 +105,11 @@ class ModelBasedPedipulator:
         if (
             not self.aborted
             and self.phase is not Phase.STAND
-            and tilt_deg(b.quaternion) > self.s.abort_tilt_deg
+            and self._tilt_change_deg(b.quaternion) > self.s.abort_tilt_deg
         ):
             log.warning(
-                "body tilt %.1f° > %.1f°: aborting the push, back to four legs",
-                tilt_deg(b.quaternion),
+                "body tilted %.1f° from its stance attitude (> %.1f°): aborting the push, back to four legs",
+                self._tilt_change_deg(b.quaternion),
                 self.s.abort_tilt_deg,
             )
             self.aborted = True
@@ -124,6 +124,10 @@ class ModelBasedPedipulator:
     def _initialise(self, q: FloatArray, feet: FloatArray, quat: FloatArray, t: float) -> None:
         self.rest = feet.copy()
         self.yaw0 = quat_yaw(quat)
+        # the stance's own roll/pitch (e.g. pitched on stairs) is the attitude to hold, not level
+        r0 = quat_to_matrix(quat)
+        self._tilt0 = quat_to_matrix(yaw_to_quat(-self.yaw0)) @ r0
+        self._z0_axis = r0[:, 2].copy()
         self.z0 = float(q[2])
         com = self.rigid.com(q)
         self.com_home = com[:2].copy()
@@ -133,6 +137,11 @@ class ModelBasedPedipulator:
         self._inertia_b = mass_matrix[3:6, 3:6].copy()  # locked-body inertia about the base (body frame)
         self._init = True
         self._t_phase = t
+
+    def _tilt_change_deg(self, quat: FloatArray) -> float:
+        """Angle between the body's z axis now and in the stance the policy started from."""
+        z = quat_to_matrix(quat)[:, 2]
+        return float(np.degrees(np.arccos(np.clip(float(z @ self._z0_axis), -1.0, 1.0))))
 
     def _enter(self, phase: Phase, t: float) -> None:
         log.debug("pedipulator %s → %s (leg %s) at %.3f s", self.phase.value, phase.value, self.leg, t)
@@ -259,7 +268,7 @@ class ModelBasedPedipulator:
         com = self.rigid.com(q)
         com_xy = (1 - self._shift) * self.com_home + self._shift * self.com_tripod
         yaw_des = self.yaw0 + self._yaw_off
-        r_des = quat_to_matrix(yaw_to_quat(yaw_des))
+        r_des = quat_to_matrix(yaw_to_quat(yaw_des)) @ self._tilt0
         off_b = r_meas.T @ (com - p_meas)
         p_des = np.array([*(com_xy - (r_des @ off_b)[:2]), self.z0])
         stance = self._stance_legs()

@@ -362,8 +362,8 @@ class TaskPlanExecutor:
         assert self._rec is not None
         oid = self._rec.task.object_id
         obj = self.world.get(oid) if oid in self.world else None
-        if obj is None or obj.status is ObjectStatus.LOST:
-            self._finish_task(TaskOutcome.LOST, obj.status_reason if obj else "object removed")
+        if obj is None:
+            self._finish_task(TaskOutcome.LOST, "object removed from the world model")
             return
         if obj.status is ObjectStatus.OFF_STAIRCASE:
             self._finish_task(TaskOutcome.CLEARED, "pushed off the staircase")
@@ -382,6 +382,10 @@ class TaskPlanExecutor:
                 self._reobserved = True
                 self._walk(pose.x, pose.y, pose.yaw, self.settings.walk_timeout_s)
                 self._go(Phase.REOBSERVE, "object expected out of view; moving to re-observe")
+            elif obj.status is ObjectStatus.LOST:
+                # the leg and body hide the object right after a push; it is lost only if the
+                # post-push observation (and a re-observation) cannot find it again
+                self._finish_task(TaskOutcome.LOST, obj.status_reason or "not re-detected after the push")
             else:
                 self._go(Phase.EVALUATE, "no visual update; evaluating on the prediction")
 

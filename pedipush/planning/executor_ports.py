@@ -42,7 +42,7 @@ class ControlFeedback:
     standing: bool = True  # four feet down and loaded
     fell: bool = False
     walk_id: int = 0  # the walk ``walk_status`` belongs to
-    walk_status: WalkStatus = WalkStatus(WalkState.IDLE)
+    walk_status: WalkStatus = field(default_factory=lambda: WalkStatus(WalkState.IDLE))
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pedipush.planning import executor_ports as ports
 from pedipush.planning.foot_path import PlannerBase, PlanningError, PlanningWorld
-from pedipush.planning.legs import choose_stance
+from pedipush.planning.legs import body_clear_of, choose_stance
 from pedipush.planning.settings import PlanningConfig
 from pedipush.world import MovablePrimitive, WorldModel
 
@@ -36,8 +36,10 @@ class ExecutorSegmentPlanner:
                      target_m: float) -> ports.SegmentPlan:
         pw = PlanningWorld.from_world_model(world)
         try:
+            obstacles = [o.box for o in world.objects()]  # the body must not touch any (the target included)
             seg = choose_stance(primitive, pw.staircase, self.cfg, pushed_m,
-                                foothold_free=pw.foothold_free(self.cfg), d_max_m=target_m)
+                                foothold_free=pw.foothold_free(self.cfg), d_max_m=target_m,
+                                body_free=body_clear_of(obstacles))
             plan = self.planner.plan(pw, object_id, primitive, seg.body, leg=seg.leg, d0_m=pushed_m,
                                      d_max_m=target_m)
         except (PlanningError, ValueError) as e:

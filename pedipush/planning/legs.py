@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from pedipush.planning.settings import PlanningConfig
 from pedipush.world import MovablePrimitive, PushDirection, Staircase
-from pedipush.world.geometry import FloatArray
+from pedipush.world.geometry import FloatArray, OrientedBox, box_iou
 
 # Spot leg geometry (shared/REFERENCE.md): body frame x forward, y left, z up.
 HIP_X, HIP_Y = 0.29785, 0.055
@@ -304,7 +304,8 @@ def terrain_z(stairs: Staircase | None, xy: npt.ArrayLike, ground_z: float = 0.0
 
 def stance_for(primitive: MovablePrimitive, leg: str, stairs: Staircase | None, cfg: PlanningConfig,
                d0_m: float = 0.0, foothold_free: Callable[[FloatArray], bool] | None = None,
-               d_max_m: float | None = None) -> PushSegment:
+               d_max_m: float | None = None,
+               body_free: Callable[[BodyPose], bool] | None = None) -> PushSegment:
     """Body pose facing up the stairs that gives ``leg`` the longest, then widest-margin push.
 
     Searches the body's lateral offset (and ±6 cm along the stairs); the body stands about
@@ -351,6 +352,9 @@ def stance_for(primitive: MovablePrimitive, leg: str, stairs: Staircase | None, 
     for body in (bodies[int(k)] for k in np.flatnonzero(feasible)):
         if foothold_free is not None and not all(foothold_free(rest_foot(f, body)) for f in FRONT_LEGS):
             continue
+        if body_free is not None and not body_free(body):
+            reasons.append("the body would touch an object")
+            continue
         try:
             seg = reachable_segment(primitive, leg, body, cfg, d0_m, d_max_m=d_max_m)
         except UnreachableError as e:
@@ -363,6 +367,22 @@ def stance_for(primitive: MovablePrimitive, leg: str, stairs: Staircase | None, 
         why = reasons[len(reasons) // 2] if reasons else "every stance's footholds are blocked"
         raise UnreachableError(f"no body pose gives the {leg} leg this push ({why})")
     return best[1]
+
+
+#: Spot's body box (length, width, height) and the clearance kept from objects when standing
+BODY_SIZE_M = (0.84, 0.24, 0.18)
+BODY_CLEARANCE_M = 0.04
+
+
+def body_clear_of(boxes: Sequence[OrientedBox]) -> Callable[[BodyPose], bool]:
+    """Test for a stance: the body box (grown by BODY_CLEARANCE_M) intersects none of ``boxes``."""
+    size = np.array(BODY_SIZE_M) + 2 * BODY_CLEARANCE_M
+
+    def free(body: BodyPose) -> bool:
+        mine = OrientedBox(np.array([body.x, body.y, body.z]), size, body.yaw)
+        return all(box_iou(mine, b) == 0.0 for b in boxes)
+
+    return free
 
 
 def preferred_leg(direction: PushDirection) -> str:
@@ -392,13 +412,14 @@ def select_leg(primitive: MovablePrimitive, body: BodyPose, cfg: PlanningConfig,
 
 def choose_stance(primitive: MovablePrimitive, stairs: Staircase | None, cfg: PlanningConfig,
                   d0_m: float = 0.0, foothold_free: Callable[[FloatArray], bool] | None = None,
-                  d_max_m: float | None = None) -> PushSegment:
+                  d_max_m: float | None = None,
+                  body_free: Callable[[BodyPose], bool] | None = None) -> PushSegment:
     """Leg and body pose (alignment target) for the push from ``d0_m``: best of both front legs."""
     segs: list[PushSegment] = []
     reasons: list[str] = []
     for leg in FRONT_LEGS:
         try:
-            segs.append(stance_for(primitive, leg, stairs, cfg, d0_m, foothold_free, d_max_m))
+            segs.append(stance_for(primitive, leg, stairs, cfg, d0_m, foothold_free, d_max_m, body_free))
         except UnreachableError as e:
             reasons.append(f"{leg}: {e.reason}")
     if not segs:
