@@ -1,0 +1,222 @@
+"""Clutter segmentation: robot removal, voxel grid, DBSCAN, stair-aligned boxes, static check."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from pedipush.perception.cloud import dbscan, voxel_down_counted
+from pedipush.perception.settings import PerceptionConfig
+from pedipush.world.geometry import FloatArray, OrientedBox, rot2
+from pedipush.world.objects import MovablePrimitive
+from pedipush.world.staircase import Staircase
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Cluster:
+    """One clutter cluster of a frame: its (downsampled) points, stair-aligned box, movability hint."""
+
+    points: FloatArray  # (M, 3) odom
+    box: OrientedBox
+    step_index: int  # tread it rests on (0 = ground)
+    static: bool  # larger than the robot can push
+    reason: str = ""
+    primitives: tuple[MovablePrimitive, ...] = field(default_factory=tuple)
+
+
+@dataclass(frozen=True)
+class ClutterStats:
+    candidates: int = 0
+    robot_points: int = 0
+    robot_clusters: int = 0
+    tiny_clusters: int = 0
+    unsupported_clusters: int = 0
+
+
+def robot_distance(points: FloatArray, robot: npt.ArrayLike | None) -> FloatArray:
+    """Distance (N,) from points to the robot: (K, 3) link points or (K, 2, 3) link segments."""
+    if robot is None:
+        return np.full(len(points), np.inf)
+    r = np.asarray(robot, dtype=np.float64)
+    if r.size == 0:
+        return np.full(len(points), np.inf)
+    if r.ndim == 2 and r.shape[1] == 3:
+        r = np.stack([r, r], axis=1)
+    if r.ndim != 3 or r.shape[1:] != (2, 3):
+        raise ValueError(f"robot points must be (K, 3) or (K, 2, 3), got {r.shape}")
+    a, b = r[:, 0], r[:, 1]  # (K, 3)
+    ab = b - a
+    L2 = np.maximum((ab**2).sum(axis=1), 1e-12)
+    ap = points[:, None, :] - a[None]  # (N, K, 3)
+    t = np.clip((ap * ab[None]).sum(axis=2) / L2, 0.0, 1.0)
+    d = np.linalg.norm(ap - t[..., None] * ab[None], axis=2)
+    return d.min(axis=1)
+
+
+def support_height(stair: Staircase | None, ground_z: float, x_stair: float, y_stair: float) -> tuple[int, float]:
+    """(tread index, surface z) under a stair-frame point (ground outside the stair)."""
+    if stair is None:
+        return 0, ground_z
+    k = stair.tread_index_at(x_stair)
+    lo, hi = stair.lateral_extent(max(k, 1))
+    if k == 0 or not (lo - 0.05 <= y_stair <= hi + 0.05):
+        return 0, ground_z
+    return k, stair.tread_height(k)
+
+
+def stair_aligned_box(
+    points: FloatArray, stair: Staircase | None, ground_z: float, sensor_z: float | None = None
+) -> tuple[OrientedBox, int, float]:
+    """Yaw-locked box of a cluster: yaw = stair yaw, extents in the stair frame, bottom on the tread.
+
+    Returns (box, tread index, gap between the cluster's lowest points and the support).
+    Robust extents: 1st–99th percentiles laterally/along, 99.5th for the top.
+    """
+    yaw = stair.yaw if stair is not None else 0.0
+    origin = stair.origin[:2] if stair is not None else np.zeros(2)
+    xy = (points[:, :2] - origin) @ rot2(yaw)
+    lowest = points[:, 2] <= np.percentile(points[:, 2], 10) + 0.02
+    k, sz = support_height(stair, ground_z, float(np.median(xy[lowest, 0])), float(np.median(xy[lowest, 1])))
+    gap = float(np.percentile(points[:, 2], 2) - sz)
+    x0, x1 = np.percentile(xy[:, 0], [1, 99])
+    y0, y1 = np.percentile(xy[:, 1], [1, 99])
+    top = float(np.percentile(points[:, 2], 99.5))
+    top_pts = points[:, 2] > top - 0.025
+    top_depth = float(np.subtract(*np.percentile(xy[top_pts, 0], [90, 10]))) if top_pts.sum() >= 2 else 0.0
+    hidden_top = sensor_z is not None and (sensor_z < top or (sensor_z < top + 0.2 and top_depth < 0.04))
+    if stair is not None and k >= 1 and hidden_top:
+        # top face hidden from (or grazing for) a camera below or near its height: only the front
+        # face is seen, so complete the depth (stair x) up to the lateral size, within the tread
+        back = k * stair.run_m if stair.total_steps != k else x1 + (y1 - y0)
+        x1 = max(x1, min(x0 + (y1 - y0), back))
+    size = np.array([max(x1 - x0, 0.02), max(y1 - y0, 0.02), max(top - sz, 0.02)])
+    c_xy = np.array([(x0 + x1) / 2, (y0 + y1) / 2]) @ rot2(yaw).T + origin
+    return OrientedBox(np.array([c_xy[0], c_xy[1], sz + size[2] / 2]), size, yaw), k, gap
+
+
+def _tread_column(points: FloatArray, stair: Staircase | None) -> npt.NDArray[np.int64]:
+    if stair is None or len(points) == 0:
+        return np.zeros(len(points), dtype=np.int64)
+    x = ((points[:, :2] - stair.origin[:2]) @ rot2(stair.yaw))[:, 0]
+    k = np.floor(x / stair.run_m).astype(np.int64) + 1
+    k = np.maximum(k, 0)
+    if stair.total_steps is not None:
+        k = np.minimum(k, stair.total_steps)
+    return k
+
+
+def _lane(box: OrientedBox, stair: Staircase) -> tuple[float, float]:
+    c = (box.center[:2] - stair.origin[:2]) @ rot2(stair.yaw)
+    return float(c[1] - box.size[1] / 2), float(c[1] + box.size[1] / 2)
+
+
+def _merge_lanes(
+    clusters: list[Cluster],
+    stair: Staircase | None,
+    ground_z: float,
+    sensor_z: float | None,
+    cfg: PerceptionConfig,
+) -> list[Cluster]:
+    """Merge clusters on one tread that share a lateral lane.
+
+    A tread is one object deep (runs are 0.25–0.35 m), so two clusters on the same tread whose
+    lateral extents overlap by more than half of the narrower one are parts of one object —
+    e.g. the near and far bars of a hollow frame, split by its empty middle.
+    """
+    if stair is None or len(clusters) < 2:
+        return clusters
+    out = list(clusters)
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                a, b = out[i], out[j]
+                if a.step_index != b.step_index or a.step_index == 0:
+                    continue
+                (a0, a1), (b0, b1) = _lane(a.box, stair), _lane(b.box, stair)
+                if min(a1, b1) - max(a0, b0) > 0.5 * min(a1 - a0, b1 - b0):
+                    pts = np.vstack([a.points, b.points])
+                    box, k, _ = stair_aligned_box(pts, stair, ground_z, sensor_z)
+                    big = bool((box.size > np.array(cfg.robot_capability)).any())
+                    reason = f"larger than the robot can push ({np.round(box.size, 2).tolist()})" if big else ""
+                    out[i] = Cluster(points=pts, box=box, step_index=k, static=big, reason=reason)
+                    del out[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return out
+
+
+def segment_clutter(
+    points: FloatArray,
+    stair: Staircase | None,
+    ground_z: float,
+    robot: npt.ArrayLike | None,
+    cfg: PerceptionConfig,
+    sensor_z: float | None = None,
+) -> tuple[list[Cluster], ClutterStats]:
+    """Clusters of clutter-candidate points (odom, already without stair/ground/wall points)."""
+    if len(points) == 0:
+        return [], ClutterStats()
+    pts = voxel_down_counted(points, cfg.clutter_voxel_m, cfg.min_voxel_points)
+    dist = robot_distance(pts, robot)
+    near = dist < cfg.robot_margin_m
+    keep = ~near
+    kept = pts[keep]
+    labels = np.full(len(kept), -1, dtype=np.int64)
+    # objects rest inside one tread's depth: cluster each tread column (stair x) separately so
+    # that objects on consecutive steps never merge
+    col = _tread_column(kept, stair)
+    for k in np.unique(col):
+        sel = np.flatnonzero(col == k)
+        col_lab = dbscan(kept[sel], cfg.dbscan_eps_m, cfg.dbscan_min_points)
+        ok = col_lab >= 0
+        labels[sel[ok]] = col_lab[ok] + (labels.max() + 1)
+    near_pts = pts[near]
+    out: list[Cluster] = []
+    n_robot = n_tiny = n_unsup = 0
+    for lab in range(int(labels.max()) + 1 if len(labels) else 0):
+        cp = kept[labels == lab]
+        if len(cp) < cfg.min_cluster_points:
+            n_tiny += 1
+            continue
+        if len(near_pts):
+            # a cluster that hugs the robot (more than half of its points within 2 margins) is
+            # part of a leg or the body seen past the removed core
+            close = robot_distance(cp, robot) < 2 * cfg.robot_margin_m
+            if close.mean() > 0.5:
+                n_robot += 1
+                continue
+        box, k, gap = stair_aligned_box(cp, stair, ground_z, sensor_z)
+        if box.size[2] < cfg.min_cluster_height_m or min(box.size[0], box.size[1]) < 0.035:
+            # flat noise, or a sliver of a wall / riser face left over by the labeller
+            n_tiny += 1
+            continue
+        if gap > 0.10:
+            n_unsup += 1
+            log.debug("cluster at %s floats %.2f m above its support", np.round(box.center, 2), gap)
+            continue
+        cap = np.array(cfg.robot_capability)
+        big = bool((box.size > cap).any())
+        reason = (
+            (f"larger than the robot can push ({np.round(box.size, 2).tolist()} > {list(cfg.robot_capability)})")
+            if big
+            else ""
+        )
+        out.append(Cluster(points=cp, box=box, step_index=k, static=big, reason=reason))
+    out = _merge_lanes(out, stair, ground_z, sensor_z, cfg)
+    stats = ClutterStats(
+        candidates=len(points),
+        robot_points=int(near.sum()),
+        robot_clusters=n_robot,
+        tiny_clusters=n_tiny,
+        unsupported_clusters=n_unsup,
+    )
+    return out, stats

@@ -1,0 +1,194 @@
+"""Perception entry point: one gravity-aligned odom frame → staircase, labels, clusters, primitives."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from hal.types import PointCloudFrame
+from pedipush.perception.cloud import normals, valid_mask, voxel_down
+from pedipush.perception.clutter import Cluster, ClutterStats, segment_clutter
+from pedipush.perception.labels import LabelArray, PointLabel, label_valid
+from pedipush.perception.primitives import movable_primitives
+from pedipush.perception.settings import PerceptionConfig
+from pedipush.perception.stair_filter import StaircaseEstimator
+from pedipush.perception.stairs import StairMeasurement, _peaks, detect_staircase
+from pedipush.world.geometry import FloatArray
+from pedipush.world.model import WorldModel
+from pedipush.world.objects import Movability, TrackedObject
+from pedipush.world.staircase import Staircase
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PerceptionResult:
+    """Everything one frame produced (clusters are per frame; tracking associates them)."""
+
+    stamp_s: float
+    staircase: Staircase | None  # the fused estimate after this frame
+    measurement: StairMeasurement | None  # this frame's own staircase fit
+    labels: LabelArray  # (N,) PointLabel per input point
+    clusters: tuple[Cluster, ...]
+    ground_z: float | None
+    timing_ms: dict[str, float] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    stats: ClutterStats = field(default_factory=ClutterStats)
+
+    @property
+    def ok(self) -> bool:
+        return self.staircase is not None
+
+
+def ground_level(z: FloatArray, sensor_z: float | None) -> float | None:
+    """Lowest height-histogram peak holding ≥ 2 % of the points (below the sensor)."""
+    if len(z) < 50:
+        return None
+    zz = z if sensor_z is None else z[z < sensor_z - 0.2]
+    peaks = _peaks(zz, 0.01, max(0.02 * len(z), 30), 0.05) if len(zz) else []
+    if not peaks:
+        return None
+    g = min(peaks)
+    band = np.abs(zz - g) < 0.02
+    return float(np.median(zz[band]))
+
+
+class Perception:
+    """Staircase estimation, ground segmentation, clutter clusters and movable primitives."""
+
+    def __init__(self, cfg: PerceptionConfig | None = None) -> None:
+        self.cfg = cfg or PerceptionConfig()
+        self.estimator = StaircaseEstimator(self.cfg)
+
+    def reset(self) -> None:
+        self.estimator.reset()
+
+    def _empty(self, frame: PointCloudFrame | None, why: str, t0: float) -> PerceptionResult:
+        log.warning("perception: %s", why)
+        n = len(frame) if frame is not None else 0
+        return PerceptionResult(
+            stamp_s=frame.stamp_s if frame is not None else math.nan,
+            staircase=self.estimator.staircase(),
+            measurement=None,
+            labels=np.full(n, PointLabel.INVALID, dtype=np.int8),
+            clusters=(),
+            ground_z=self.estimator.ground_z,
+            timing_ms={"total": 1e3 * (time.perf_counter() - t0)},
+            warnings=(why,),
+        )
+
+    def process(
+        self, frame: PointCloudFrame, robot_points: npt.ArrayLike | None = None, ground_z: float | None = None
+    ) -> PerceptionResult:
+        """Run the whole perception cycle on one frame.
+
+        ``robot_points``: the robot's links as (K, 3) points or (K, 2, 3) segments in odom
+        (e.g. hips, knees and feet from the rigid-body model), so its legs never become
+        objects. ``ground_z``: the ground height when the caller knows it (else estimated).
+        Bad input (empty, all-NaN, no staircase) gives a result with a warning, never raises.
+        """
+        cfg = self.cfg
+        t0 = time.perf_counter()
+        pts_all = np.asarray(frame.points, dtype=np.float64)
+        if pts_all.ndim != 2 or pts_all.shape[1] != 3 or len(pts_all) == 0:
+            return self._empty(frame, f"empty or malformed cloud {pts_all.shape}", t0)
+        pose = np.asarray(frame.sensor_pose, dtype=np.float64)
+        pose_ok = pose.shape == (4, 4) and bool(np.isfinite(pose).all())
+        sensor = pose[:3, 3] if pose_ok else None
+        warnings: list[str] = []
+        if frame.frame != "odom":
+            warnings.append(f"cloud frame is {frame.frame!r}, expected 'odom'")
+        if sensor is not None:
+            d_all = pts_all - sensor
+            d2 = np.einsum("ij,ij->i", d_all, d_all)  # NaN compares False
+            idx = np.flatnonzero((d2 >= cfg.min_range_m**2) & (d2 <= cfg.max_range_m**2))
+        else:
+            idx = np.flatnonzero(valid_mask(pts_all, None, cfg.min_range_m, cfg.max_range_m))
+        if len(idx) < 50:
+            return self._empty(frame, f"only {len(idx)} valid points", t0)
+        pts = pts_all[idx]
+        delta = d_all[idx] if sensor is not None else None
+        timing: dict[str, float] = {}
+        t = time.perf_counter()
+        gz = ground_z if ground_z is not None else self.estimator.ground_z
+        if gz is None:
+            gz = ground_level(pts[:, 2], None if sensor is None else float(sensor[2]))
+        not_ground = np.abs(pts[:, 2] - gz) > 0.02 if gz is not None else np.ones(len(pts), bool)
+        ds = voxel_down(pts[not_ground], cfg.stair_voxel_m)
+        nrm = normals(ds, cfg.normal_radius_m, max_nn=10, viewpoint=sensor)
+        timing["preprocess"] = 1e3 * (time.perf_counter() - t)
+        t = time.perf_counter()
+        meas = detect_staircase(ds, nrm, pose if pose_ok else None, cfg, self.estimator.prior(), gz)
+        stair = self.estimator.update(meas) if meas is not None else self.estimator.staircase()
+        if meas is None:
+            warnings.append("no staircase in this frame" + (" (keeping the previous estimate)" if stair else ""))
+        if gz is None and meas is not None:
+            gz = meas.ground_z
+        labels = np.full(len(pts_all), PointLabel.INVALID, dtype=np.int8)
+        lab_valid = label_valid(pts, delta, stair, gz, cfg)
+        labels[idx] = lab_valid
+        timing["stairs"] = 1e3 * (time.perf_counter() - t)
+        t = time.perf_counter()
+        other = pts[lab_valid == PointLabel.OTHER]
+        clusters, stats = segment_clutter(
+            other,
+            stair,
+            gz if gz is not None else 0.0,
+            robot_points,
+            cfg,
+            None if sensor is None else float(sensor[2]),
+        )
+        timing["clutter"] = 1e3 * (time.perf_counter() - t)
+        t = time.perf_counter()
+        if stair is not None:
+            boxes = [c.box for c in clusters]
+            done = []
+            for i, c in enumerate(clusters):
+                if not c.static:
+                    prims = movable_primitives(c.box, stair, c.step_index, boxes[:i] + boxes[i + 1 :], cfg)
+                    c = Cluster(c.points, c.box, c.step_index, c.static, c.reason, prims)
+                done.append(c)
+            clusters = done
+        timing["primitives"] = 1e3 * (time.perf_counter() - t)
+        timing["total"] = 1e3 * (time.perf_counter() - t0)
+        for w in warnings:
+            log.warning("perception: %s", w)
+        return PerceptionResult(
+            stamp_s=frame.stamp_s,
+            staircase=stair,
+            measurement=meas,
+            labels=labels,
+            clusters=tuple(clusters),
+            ground_z=gz,
+            timing_ms=timing,
+            warnings=tuple(warnings),
+            stats=stats,
+        )
+
+
+def update_world(world: WorldModel, result: PerceptionResult) -> list[TrackedObject]:
+    """First-detection update: set staircase and ground, add every cluster as a new object.
+
+    Association with already tracked objects is the tracker's job; call this only to seed an
+    empty world model (or from tools such as ``pedipush perceive``).
+    """
+    if result.staircase is not None:
+        world.set_staircase(result.staircase)
+    if result.ground_z is not None:
+        world.set_ground(result.ground_z)
+    added = []
+    sid = result.staircase.id if result.staircase is not None else None
+    for c in result.clusters:
+        mov = Movability.STATIC if c.static else Movability.POTENTIALLY_MOVABLE
+        obj = world.add_object(
+            c.box, c.points, result.stamp_s, mov, staircase_id=sid, step_index=c.step_index, reason=c.reason
+        )
+        if c.primitives and not c.static:
+            obj = world.set_primitives(obj.id, c.primitives)
+        added.append(obj)
+    return added

@@ -1,0 +1,50 @@
+"""Perception settings (the ``perception`` section of the runtime config)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Pos = Annotated[float, Field(gt=0)]
+
+
+class PerceptionConfig(BaseModel):
+    """Stair detection, clutter segmentation and movable-primitive parameters (SI units)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    # input conditioning
+    max_range_m: Pos = 4.0  # points farther from the sensor are ignored
+    min_range_m: Annotated[float, Field(ge=0)] = 0.25
+    stair_voxel_m: Pos = 0.025  # downsampling for the stair fit
+    normal_radius_m: Pos = 0.07
+    # stair prior (published detector limits)
+    rise_range_m: tuple[Pos, Pos] = (0.11, 0.30)
+    run_range_m: tuple[Pos, Pos] = (0.15, 0.45)
+    min_width_m: Pos = 0.5
+    min_tread_points: Annotated[int, Field(ge=3)] = 25
+    # labelling tolerances (grown with the sensor's depth noise σ = d²·σd/(f·b))
+    surface_tol_m: Pos = 0.025
+    depth_noise_coeff: Annotated[float, Field(ge=0)] = 0.0055  # σ ≈ coeff·d² (ZED 2i at 640 px)
+    wall_min_height_m: Pos = 0.15  # a wall rises this much above the tread next to it
+    edge_consensus_m: Pos = 0.02  # per-step edges farther than this from the median are outliers
+    camera_hfov_deg: Annotated[float, Field(gt=10, lt=170)] = 93.0  # for "edge in view" checks
+    # clutter
+    clutter_voxel_m: Pos = 0.02
+    min_voxel_points: Annotated[int, Field(ge=1)] = 2  # sparser voxels are flying pixels
+    dbscan_eps_m: Pos = 0.045
+    dbscan_min_points: Annotated[int, Field(ge=1)] = 6
+    min_cluster_points: Annotated[int, Field(ge=1)] = 15
+    min_cluster_height_m: Pos = 0.04
+    robot_margin_m: Pos = 0.07  # points this close to a robot link are the robot
+    #: largest box the robot can push (along, lateral, height); bigger clusters are static
+    robot_capability: tuple[Pos, Pos, Pos] = (0.6, 0.7, 0.5)
+    # movable primitives
+    primitive_step_m: Pos = 0.01
+    primitive_max_length_m: Pos = 2.5
+    #: other objects are grown by this much: their boxes come from partial views
+    primitive_clearance_m: Annotated[float, Field(ge=0)] = 0.02
+    # fusion
+    fuse_reset_distance_m: Pos = 0.4  # a detection this far from the estimate restarts it
+    fuse_reset_yaw_rad: Pos = 0.25

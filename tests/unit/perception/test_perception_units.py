@@ -1,0 +1,162 @@
+"""Perception pieces on synthetic clouds: bad input, stair fit, labels, boxes, legs, primitives."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from synthetic_stairs import box_on, cloud, staircase
+
+from hal.types import PointCloudFrame
+from pedipush.perception.clutter import robot_distance, segment_clutter, stair_aligned_box
+from pedipush.perception.labels import PointLabel
+from pedipush.perception.pipeline import Perception, update_world
+from pedipush.perception.primitives import movable_primitives
+from pedipush.perception.settings import PerceptionConfig
+from pedipush.world import Movability, PrimitiveEnd, PushDirection, WorldModel
+
+CFG = PerceptionConfig()
+
+
+@pytest.mark.parametrize(
+    "points",
+    [np.zeros((0, 3)), np.full((500, 3), np.nan), np.random.default_rng(0).uniform(-1, 1, (3000, 3))],
+)
+def test_bad_input_gives_empty_result_with_warning(points: np.ndarray) -> None:
+    res = Perception().process(PointCloudFrame(0.0, points, np.eye(4)))
+    assert res.staircase is None and res.clusters == () and res.warnings
+    assert len(res.labels) == len(points)
+
+
+def test_flat_ground_is_no_staircase() -> None:
+    rng = np.random.default_rng(1)
+    pts = np.column_stack([rng.uniform(0.5, 3, 20000), rng.uniform(-1, 1, 20000), rng.normal(0, 0.003, 20000)])
+    res = Perception().process(PointCloudFrame(0.0, pts, np.eye(4)))
+    assert res.staircase is None and any("no staircase" in w for w in res.warnings)
+
+
+@pytest.mark.parametrize("yaw", [-0.5, 0.0, 0.3, 2.0])
+def test_stair_fit_on_synthetic_planes(yaw: float) -> None:
+    st = staircase(yaw=yaw, walls=(True, False))
+    res = Perception().process(cloud(st))
+    est = res.staircase
+    assert est is not None
+    print(
+        f"yaw {yaw:+.2f}: rise {est.rise_m:.4f} run {est.run_m:.4f} width {est.width_m:.3f} "
+        f"yaw err {math.degrees(est.yaw - yaw):+.3f}° sides {est.sides}"
+    )
+    assert abs(est.rise_m - st.rise_m) < 0.01 and abs(est.run_m - st.run_m) < 0.01
+    assert abs(math.degrees(math.remainder(est.yaw - yaw, 2 * math.pi))) < 1.0
+    assert abs(est.width_m - st.width_m) < 0.05
+    assert est.sides == "wall_left"
+    assert np.linalg.norm(est.origin[:2] - st.origin[:2]) < 0.03
+
+
+def test_labels_match_the_true_surfaces() -> None:
+    st = staircase()
+    frame = cloud(st, noise_m=0.003)
+    res = Perception().process(frame)
+    sp = st.to_stair(frame.points)
+    lab = res.labels
+    on_tread = (
+        np.isclose(sp[:, 2] % st.rise_m, 0, atol=0.004)
+        & (sp[:, 2] > 0.05)
+        & (np.abs(sp[:, 0] / st.run_m % 1 - 0.5) < 0.35)
+    )
+    ground = np.abs(sp[:, 2]) < 0.004
+    assert (lab[on_tread] == PointLabel.TREAD).mean() > 0.97
+    assert (lab[ground] == PointLabel.GROUND).mean() > 0.97
+    assert (lab == PointLabel.OTHER).mean() < 0.01
+
+
+def test_fusion_keeps_the_estimate_and_counts_steps() -> None:
+    st = staircase()
+    per = Perception()
+    errs = []
+    for seed in range(4):
+        res = per.process(cloud(st, noise_m=0.006, seed=seed))
+        assert res.staircase is not None
+        errs.append(abs(res.staircase.run_m - st.run_m))
+    assert per.estimator.frames == 4 and errs[-1] < 0.01
+    assert res.staircase is not None and res.staircase.steps_seen >= 3
+
+
+def test_box_is_stair_aligned_and_sits_on_its_tread() -> None:
+    st = staircase(yaw=0.4)
+    true = box_on(st, 2, 0.2, (0.2, 0.3, 0.15))
+    res = Perception().process(cloud(st, (true,)))
+    assert len(res.clusters) == 1
+    c = res.clusters[0]
+    assert c.step_index == 2 and abs(c.box.yaw - res.staircase.yaw) < 1e-9  # type: ignore[union-attr]
+    assert abs(c.box.bottom_z - st.tread_height(2)) < 0.01
+    assert np.linalg.norm(c.box.center - true.center) < 0.03
+    assert np.allclose(c.box.size, true.size, atol=0.03)
+
+
+def test_big_cluster_is_static_at_once() -> None:
+    st = staircase(width=1.6)
+    res = Perception().process(cloud(st, (box_on(st, 1, 0.0, (0.25, 0.9, 0.3)),)))
+    assert len(res.clusters) == 1 and res.clusters[0].static and "larger" in res.clusters[0].reason
+    world = WorldModel()
+    objs = update_world(world, res)
+    assert objs[0].movability is Movability.STATIC and objs[0].primitives == ()
+
+
+def test_robot_points_are_never_objects() -> None:
+    st = staircase()
+    leg_top = st.to_odom([[-0.25, 0.1, 0.5]])[0]
+    leg_foot = st.to_odom([[-0.2, 0.1, 0.05]])[0]
+    t = np.linspace(0, 1, 400)[:, None]
+    rng = np.random.default_rng(3)
+    leg = leg_top + t * (leg_foot - leg_top) + rng.normal(0, 0.02, (400, 3))
+    frame = cloud(st)
+    frame = PointCloudFrame(0.0, np.vstack([frame.points, leg]), frame.sensor_pose)
+    assert len(Perception().process(frame).clusters) == 1  # without the robot: the leg is an "object"
+    res = Perception().process(frame, robot_points=np.array([[leg_top, leg_foot]]))
+    assert res.clusters == () and res.stats.robot_points > 0
+    d = robot_distance(leg, np.array([leg_top, leg_foot]))  # (K, 3) points form works too
+    assert d.shape == (400,)
+
+
+def test_primitives_open_edge_wall_and_blocker() -> None:
+    st = staircase(walls=(True, False), width=1.4)
+    box = box_on(st, 1, 0.0, (0.2, 0.2, 0.2))
+    prims = {p.direction: p for p in movable_primitives(box, st, 1, (), CFG)}
+    left, right = prims[PushDirection.LEFT], prims[PushDirection.RIGHT]
+    # left: walled → stops touching the wall; right: open → stops at the edge
+    ly = st.to_stair([left.end_box.center])[0][1] + 0.1
+    ry = st.to_stair([right.end_box.center])[0][1] - 0.1
+    assert left.end_reason is PrimitiveEnd.COLLISION and 0.69 <= ly <= 0.70 + 1e-6
+    assert right.end_reason is PrimitiveEnd.EDGE and -0.70 - 1e-6 <= ry <= -0.69
+    # start is the centre of the face opposite to the motion
+    expect = st.to_stair([box.center])[0][:2] + np.array([0.0, -0.1])
+    assert np.allclose(st.to_stair([left.start])[0][:2], expect)
+    assert len(left.path) == round(0.6 / CFG.primitive_step_m) + 1
+    blocker = box_on(st, 1, -0.4, (0.15, 0.1, 0.1))
+    blocked = {p.direction: p for p in movable_primitives(box, st, 1, (blocker,), CFG)}[PushDirection.RIGHT]
+    face = st.to_stair([blocked.end_box.center])[0][1] - 0.1
+    assert blocked.end_reason is PrimitiveEnd.COLLISION
+    clear = CFG.primitive_clearance_m  # stops before the blocker's face at -0.35 (+ clearance)
+    assert -0.35 + clear - 1e-6 <= face <= -0.34 + clear
+    other_tread = box_on(st, 2, -0.4, (0.15, 0.1, 0.1))  # not in the box's lane
+    free = {p.direction: p for p in movable_primitives(box, st, 1, (other_tread,), CFG)}[PushDirection.RIGHT]
+    assert free.end_reason is PrimitiveEnd.EDGE
+
+
+def test_stair_aligned_box_without_stair_uses_ground() -> None:
+    rng = np.random.default_rng(0)
+    pts = rng.uniform([1, 0, 0.0], [1.2, 0.3, 0.25], (500, 3))
+    box, k, gap = stair_aligned_box(pts, None, 0.0)
+    assert k == 0 and abs(box.bottom_z) < 1e-9 and abs(gap) < 0.01 and box.yaw == 0.0
+
+
+def test_segment_clutter_rejects_tiny_clusters() -> None:
+    rng = np.random.default_rng(0)
+    flat = rng.uniform([1.0, 0.0, 0.0], [1.2, 0.2, 0.02], (2000, 3))  # 2 cm tall: flat noise
+    speck = rng.uniform([2.0, 0.0, 0.0], [2.04, 0.04, 0.04], (300, 3))  # a few voxels only
+    clusters, stats = segment_clutter(np.vstack([flat, speck]), None, 0.0, None, CFG)
+    assert clusters == [] and stats.tiny_clusters == 2
+    real = rng.uniform([1.0, 0.0, 0.0], [1.2, 0.2, 0.15], (4000, 3))
+    clusters, _ = segment_clutter(np.vstack([flat + np.array([0.0, 1.0, 0.0]), real]), None, 0.0, None, CFG)
+    assert len(clusters) == 1
