@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import enum
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -196,7 +197,7 @@ class TaskPlanExecutor:
         """How far the object has moved along the task's primitive (from the world model)."""
         assert self._rec is not None and self._prim is not None
         obj = self.world.get(self._rec.task.object_id)
-        box = obj.box
+        box = obj.predicted_box or obj.box  # a prediction not yet confirmed is the newest estimate
         return float(np.dot(box.center - self._prim.path[0].center, self._prim.direction_vec))
 
     def _walk(self, x: float, y: float, yaw: float, timeout_s: float) -> None:
@@ -377,17 +378,26 @@ class TaskPlanExecutor:
             self._go(Phase.EVALUATE, "visual update received")
             return
         if self._elapsed > self.settings.observe_timeout_s:
-            pose = None if self._reobserved else self.tracker.reobservation_pose(oid)
+            pose = None if self._reobserved else (self.tracker.reobservation_pose(oid) or self._step_back())
             if pose is not None:
                 self._reobserved = True
                 self._walk(pose.x, pose.y, pose.yaw, self.settings.walk_timeout_s)
-                self._go(Phase.REOBSERVE, "object expected out of view; moving to re-observe")
+                self._go(Phase.REOBSERVE, f"no visual update; moving to re-observe from ({pose.x:.2f}, {pose.y:.2f})")
             elif obj.status is ObjectStatus.LOST:
                 # the leg and body hide the object right after a push; it is lost only if the
                 # post-push observation (and a re-observation) cannot find it again
                 self._finish_task(TaskOutcome.LOST, obj.status_reason or "not re-detected after the push")
             else:
                 self._go(Phase.EVALUATE, "no visual update; evaluating on the prediction")
+
+    def _step_back(self) -> SE2 | None:
+        """Fallback re-observation pose: back off along the stairs (the push stance is often too
+        close for the camera to see the tread it pushed on)."""
+        pose, stairs = self.feedback.body_pose, self.world.staircase()
+        if pose is None or stairs is None:
+            return None
+        d = self.settings.step_back_m
+        return SE2(pose.x - d * math.cos(stairs.yaw), pose.y - d * math.sin(stairs.yaw), stairs.yaw)
 
     def _on_reobserve(self) -> None:
         status = self._walk_status()

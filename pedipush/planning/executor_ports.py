@@ -21,6 +21,13 @@ class ControlMode(str, enum.Enum):
 
 
 @dataclass(frozen=True)
+class SE2:
+    x: float
+    y: float
+    yaw: float
+
+
+@dataclass(frozen=True)
 class ControlRequest:
     """Executor → control task: what the policy should do now."""
 
@@ -41,15 +48,9 @@ class ControlFeedback:
     tripod_ready: bool = False  # body shifted, foot lifted: targets are being tracked
     standing: bool = True  # four feet down and loaded
     fell: bool = False
+    body_pose: SE2 | None = None  # odom, the measured body pose (planar)
     walk_id: int = 0  # the walk ``walk_status`` belongs to
     walk_status: WalkStatus = field(default_factory=lambda: WalkStatus(WalkState.IDLE))
-
-
-@dataclass(frozen=True)
-class SE2:
-    x: float
-    y: float
-    yaw: float
 
 
 @dataclass(frozen=True)

@@ -21,4 +21,5 @@ class ExecutorSettings(BaseModel):
     climb_timeout_s: Pos = 90.0
     tripod_timeout_s: Pos = 8.0
     stand_timeout_s: Pos = 5.0
+    step_back_m: Pos = 0.45  # fallback re-observation: back off this far along the stairs
     climb: bool = True

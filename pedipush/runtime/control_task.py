@@ -9,12 +9,12 @@ import numpy as np
 
 from hal.errors import StaleDataError
 from hal.protocols import Robot
-from hal.types import RobotState, WalkState, WalkStatus, tilt_deg
+from hal.types import RobotState, WalkState, WalkStatus, quat_yaw, tilt_deg
 from pedipush.control.contact import ResidualContactEstimator
 from pedipush.control.observation import ObservationBuilder
 from pedipush.control.pedipulator import Pedipulator
 from pedipush.control.rigid_body import RigidBodyModel
-from pedipush.planning.executor_ports import ControlFeedback, ControlMode, ControlRequest
+from pedipush.planning.executor_ports import SE2, ControlFeedback, ControlMode, ControlRequest
 from pedipush.runtime.scheduler import Mailbox
 
 log = logging.getLogger(__name__)
@@ -137,6 +137,7 @@ class ControlTask:
         standing: bool,
     ) -> None:
         fell = tilt_deg(state.body.quaternion) > FALL_TILT_DEG
+        pose = SE2(float(state.body.position[0]), float(state.body.position[1]), quat_yaw(state.body.quaternion))
         self.feedback.put(
             ControlFeedback(
                 stamp_s=now_s,
@@ -145,6 +146,7 @@ class ControlTask:
                 tripod_ready=ready,
                 standing=standing,
                 fell=fell,
+                body_pose=pose,
                 walk_id=self._walk_id,
                 walk_status=self._walk_status,
             )

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import heapq
 import logging
+import math
+import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -16,6 +18,9 @@ from pedipush.runtime.rates import RateKeeper
 log = logging.getLogger(__name__)
 
 T = TypeVar("T")
+
+#: GIL switch interval while realtime threads run (Python's default is 5 ms)
+REALTIME_SWITCH_INTERVAL_S = 0.0005
 
 
 @dataclass(frozen=True)
@@ -83,12 +88,14 @@ class Scheduler:
     def request_stop(self) -> None:
         self._stop.set()
 
-    def _run_task(self, task: Task, due_s: float) -> None:
+    def _run_task(self, task: Task, due_s: float) -> float:
+        """Run ``task`` once; returns the clock time it was given."""
         stats = self.rates.stats(task.name, task.period_s)
         t0 = time.perf_counter()
         now = self.clock.now_s()
         task.fn(now)
         stats.record(time.perf_counter() - t0, lateness_s=max(0.0, now - due_s))
+        return now
 
     # ------------------------------------------------------------------ lockstep
     def run_lockstep(self, should_stop: Callable[[], bool], timeout_s: float) -> float:
@@ -124,6 +131,10 @@ class Scheduler:
             for g, tasks in groups.items()
             if g != "main"
         ]
+        # a thread waiting for the GIL gets it within the switch interval (default 5 ms, more
+        # than the 250 Hz control period): shorten it while the realtime threads run
+        switch = sys.getswitchinterval()
+        sys.setswitchinterval(min(switch, REALTIME_SWITCH_INTERVAL_S))
         for th in threads:
             th.start()
         try:
@@ -132,6 +143,7 @@ class Scheduler:
             self._stop.set()
             for th in threads:
                 th.join(timeout=5.0)
+            sys.setswitchinterval(switch)
         if self._error is not None:
             raise self._error
         return self.clock.now_s()
@@ -158,12 +170,15 @@ class Scheduler:
             self.clock.sleep_until(due[i])
             if self._stop.is_set():
                 return
-            self._run_task(tasks[i], due[i])
-            # keep the grid; skip missed slots rather than bursting to catch up
+            ran_at = self._run_task(tasks[i], due[i])
+            # keep the grid; skip missed slots rather than bursting to catch up. A clock that
+            # moves in steps (the realtime sim) may not have moved since this run: never run a
+            # task twice at one clock time (its next slot is then the grid slot after now).
             now = self.clock.now_s()
-            due[i] += tasks[i].period_s
-            if due[i] < now - tasks[i].period_s:
-                due[i] = now
+            period = tasks[i].period_s
+            due[i] += period
+            if due[i] <= ran_at or due[i] < now - period:
+                due[i] += math.ceil((now - due[i]) / period + 1e-9) * period
             if should_stop():
                 self._stop.set()
                 return

@@ -1,0 +1,81 @@
+"""End-to-end dry runs in the sim: perceive → plan → push (Algorithm 1) → climb, judged on ground truth."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from cli.main import app
+from cli.run_cmd import run_sim
+from pedipush.config import SCENES_DIR
+
+DRY_RUN_KEYS = {"scene", "success", "objects", "climbed", "sim_time_s", "wall_time_s", "rates"}
+OBJECT_KEYS = {"index", "kind", "outcome", "pushes", "prediction_errors_m", "final_true_center",
+               "final_tracked_center", "identity_kept"}
+
+
+def _report(summary: dict) -> str:
+    rows = [f"{o['kind']}: {o['outcome']} (expected {o['expected']}), pushes {o['pushes']}, "
+            f"prediction errors {o['prediction_errors_m']}, tracking error {o['final_tracking_error_m']}, "
+            f"{o['executor_reason']}" for o in summary["objects"]]
+    return f"{summary['scene']} success={summary['success']} climbed={summary['climbed']}: " + "; ".join(rows)
+
+
+def test_default_scene_dry_run_clears_the_box_and_climbs(tmp_path: Path) -> None:
+    result = CliRunner().invoke(app, ["dry-run", "--out", str(tmp_path / "run"), "--json"])
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    print(_report(summary))
+    assert DRY_RUN_KEYS <= set(summary)
+    assert OBJECT_KEYS <= set(summary["objects"][0])
+    box = summary["objects"][0]
+    assert box["outcome"] == "cleared", box
+    assert box["identity_kept"] and box["tracked_id"] == 1  # tracked under its first id
+    assert box["final_tracking_error_m"] <= 0.10
+    assert box["pushes"] >= 1 and len(box["prediction_errors_m"]) >= 1
+    assert summary["climbed"] and summary["success"]
+    assert result.exit_code == 0
+    assert summary["rates"]["control"]["calls"] > 0 and "p99_ms" in summary["rates"]["perception"]
+    run = tmp_path / "run"
+    assert json.loads((run / "summary.json").read_text())["success"] is True
+    events = [json.loads(line) for line in (run / "events.jsonl").read_text().splitlines()]
+    assert any(e["kind"] == "phase" and e["target"] == "push" for e in events)
+    assert all(e["reason"] for e in events if e["kind"] == "phase")  # every transition says why
+    names = sorted(p.name for p in (run / "snapshots").glob("*.png"))
+    for moment in ("before_push", "predicted_during_push", "after_visual_update"):
+        assert any(moment in n for n in names), names
+    assert (run / "run.rrd").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", ["walled-box-can", "open-crate", "wall-left-frame"])
+def test_movable_scenes_succeed_at_least_once_in_three_seeds(scene: str, tmp_path: Path) -> None:
+    outcomes = []
+    for trial in range(3):
+        s = run_sim(SCENES_DIR / f"{scene}.yaml", None, [f"sim.trial={trial}"], tmp_path / str(trial), None,
+                    show_progress=False, rerun=False)
+        print(_report(s))
+        outcomes.append(s["success"])
+        if s["success"]:
+            break
+    assert any(outcomes), outcomes
+
+
+@pytest.mark.slow
+def test_heavy_rock_is_marked_static_and_the_box_is_cleared(tmp_path: Path) -> None:
+    s = run_sim(SCENES_DIR / "steep-rock-box.yaml", None, [], tmp_path, None, show_progress=False, rerun=False)
+    print(_report(s))
+    by_kind = {o["kind"]: o for o in s["objects"]}
+    assert by_kind["rock"]["outcome"] == "marked_static"
+    assert by_kind["box"]["outcome"] == "cleared"
+
+
+@pytest.mark.slow
+def test_open_loop_baseline_runs_and_reports_prediction_errors(tmp_path: Path) -> None:
+    s = run_sim(None, None, ["tracking.predictor=open_loop"], tmp_path, None, show_progress=False, rerun=False)
+    print(_report(s))
+    box = s["objects"][0]
+    assert box["pushes"] >= 1
+    assert len(box["prediction_errors_m"]) >= 1  # the baseline may lose track; it must still report
