@@ -16,7 +16,7 @@ from pedipush.runtime.session import PushSession, RunOptions
 from pedipush.scene import CameraSpec
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "perception"))
-from synthetic_stairs import cloud, staircase  # noqa: E402
+from synthetic_stairs import cloud, staircase
 
 
 def frames(n: int = 400):
