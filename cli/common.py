@@ -65,20 +65,10 @@ def guarded(func: Callable[P, R]) -> Callable[P, R]:
 
 def print_json(obj: Any) -> None:
     """Exactly one JSON object on stdout."""
-    sys.stdout.write(json.dumps(obj, default=_json_default) + "\n")
+    from pedipush.runtime.recorder import json_default
+
+    sys.stdout.write(json.dumps(obj, default=json_default) + "\n")
     sys.stdout.flush()
-
-
-def _json_default(o: Any) -> Any:
-    import numpy as np
-
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
 def setup_logging(verbose: bool) -> None:

@@ -18,7 +18,8 @@ from pedipush.world.objects import Movability
 log = logging.getLogger(__name__)
 
 
-def _jsonable(o: Any) -> Any:
+def json_default(o: Any) -> Any:
+    """``json.dumps(default=...)`` for numpy arrays and scalars, paths and enums."""
     if isinstance(o, np.ndarray):
         return o.tolist()
     if isinstance(o, np.generic):
@@ -54,7 +55,7 @@ class Recorder:
 
     # ------------------------------------------------------------------ events
     def event(self, t_s: float, kind: str, **data: Any) -> None:
-        self._events.write(json.dumps({"t_s": round(t_s, 4), "kind": kind, **data}, default=_jsonable) + "\n")
+        self._events.write(json.dumps({"t_s": round(t_s, 4), "kind": kind, **data}, default=json_default) + "\n")
         self._events.flush()
 
     # ------------------------------------------------------------------ rerun
@@ -132,7 +133,7 @@ class Recorder:
     # ------------------------------------------------------------------ end
     def finish(self, summary: dict[str, Any]) -> Path:
         path = self.out_dir / "summary.json"
-        path.write_text(json.dumps(summary, indent=2, default=_jsonable) + "\n")
+        path.write_text(json.dumps(summary, indent=2, default=json_default) + "\n")
         self._events.close()
         if self._rr is not None:
             self._rr.flush()

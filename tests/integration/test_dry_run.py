@@ -79,3 +79,54 @@ def test_open_loop_baseline_runs_and_reports_prediction_errors(tmp_path: Path) -
     box = s["objects"][0]
     assert box["pushes"] >= 1
     assert len(box["prediction_errors_m"]) >= 1  # the baseline may lose track; it must still report
+
+
+@pytest.mark.slow
+def test_partial_push_triggers_a_retry_and_still_clears(tmp_path: Path) -> None:
+    """Test hook: the box's friction jumps to 3.0 half-way through the first push (it stops under the
+    foot), and is restored once the foot has retreated."""
+    import numpy as np
+
+    from pedipush.config import load_config, load_scene
+    from pedipush.eval.outcome import Tolerances
+    from pedipush.eval.trial import IdentityMatcher, trial_objects
+    from pedipush.planning.executor import Phase
+    from pedipush.runtime.session import PushSession, RunOptions
+    from sim_backend.backend import open_sim_backend
+    from sim_backend.ground_truth import SimGroundTruth
+
+    cfg = load_config()
+    scene = load_scene(cfg.sim.scene)
+    backend = open_sim_backend(cfg, scene)
+    model = backend.handle.world.model
+    body = model.body("object_0").id
+    geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body]
+    mu0 = model.geom_friction[geoms, 0].copy()
+    truth = SimGroundTruth(backend.handle)
+    matcher = IdentityMatcher(truth)
+    session = PushSession(cfg, backend, scene.camera, RunOptions(out_dir=tmp_path, rerun=False, on_plan=matcher))
+    state = {"raised": False, "restored": False}
+    after = session._after_tick
+
+    def hook(now_s: float) -> None:
+        ex = session.executor
+        if ex.phase is Phase.PUSH and not state["raised"] and ex.records and ex.records[0].pushes == 1:
+            seg = ex._seg
+            if seg is not None and now_s - ex.transitions[-1].t_s > 0.4 * seg.push.duration_s:
+                model.geom_friction[geoms, 0] = 3.0
+                state["raised"] = True
+        if state["raised"] and not state["restored"] and ex.phase is Phase.STAND_DOWN:
+            model.geom_friction[geoms, 0] = mu0
+            state["restored"] = True
+        after(now_s)
+
+    session._after_tick = hook  # type: ignore[method-assign]
+    result = session.run()
+    objs = trial_objects(result, truth, matcher.ids, Tolerances())
+    print(objs, [t.reason for t in session.executor.transitions if "partial" in t.reason])
+    assert state["raised"] and state["restored"]
+    rec = result.records[0]
+    assert rec.retries >= 1, "the partial push must take the retry path"
+    assert any("partial push" in t.reason for t in session.executor.transitions)
+    assert objs[0]["outcome"] == "cleared" and objs[0]["identity_kept"]
+    assert np.all(model.geom_friction[geoms, 0] == mu0)
