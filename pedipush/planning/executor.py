@@ -17,6 +17,7 @@ from pedipush.planning.executor_ports import (
     ControlFeedback,
     ControlMode,
     ControlRequest,
+    FootTrajectory,
     PlanningError,
     SegmentPlan,
     SegmentPlanner,
@@ -119,7 +120,9 @@ class TaskPlanExecutor:
         self._reobserved = False
         self._observe_after_s = 0.0
         self._walk_id = 0
-        self._climb_route: list[SE2] = []
+        self._route: list[SE2] = []
+        self._walk_timeout_s = 0.0
+        self._retreat: FootTrajectory | None = None
 
     # ------------------------------------------------------------------ public
     @property
@@ -202,15 +205,45 @@ class TaskPlanExecutor:
 
     def _walk(self, x: float, y: float, yaw: float, timeout_s: float) -> None:
         """Ask the control task to walk (it owns every command to the robot)."""
+        self._route = []
+        self._walk_leg(SE2(x, y, yaw), timeout_s)
+
+    def _walk_route(self, route: list[SE2], timeout_s: float) -> None:
+        """Walk through ``route`` (each leg a straight SE2 walk of the robot's own locomotion)."""
+        self._route = list(route[1:])
+        self._walk_leg(route[0], timeout_s)
+
+    def _walk_leg(self, goal: SE2, timeout_s: float) -> None:
         self._walk_id += 1
-        goal = WalkGoal(x, y, yaw, stairs_mode=True, timeout_s=timeout_s)
-        self.request = ControlRequest(ControlMode.WALK, walk_goal=goal, walk_id=self._walk_id)
+        self._walk_timeout_s = timeout_s
+        wg = WalkGoal(goal.x, goal.y, goal.yaw, stairs_mode=True, timeout_s=timeout_s)
+        self.request = ControlRequest(ControlMode.WALK, walk_goal=wg, walk_id=self._walk_id)
 
     def _walk_status(self) -> WalkStatus:
-        """Status of the latest walk goal (RUNNING until the control task reports on it)."""
+        """Status of the latest walk (route): RUNNING until its last leg is reported done."""
         if self.feedback.walk_id != self._walk_id:
             return WalkStatus(WalkState.RUNNING, "starting")
-        return self.feedback.walk_status
+        status = self.feedback.walk_status
+        if status.state is WalkState.DONE and self._route:
+            self._walk_leg(self._route.pop(0), self._walk_timeout_s)
+            self._phase_t0 = self._now  # each leg gets the full timeout
+            return WalkStatus(WalkState.RUNNING, "next leg")
+        return status
+
+    def _approach_route(self, goal: SE2) -> list[SE2]:
+        """Moving between stances near the stairs: back off to the line in front of the first
+        riser, move sideways there, then step in (a straight walk would sweep the body through
+        objects on the lower treads)."""
+        stairs, pose = self.world.staircase(), self.feedback.body_pose
+        if stairs is None or pose is None:
+            return [goal]
+        line = -self.settings.approach_line_m
+        here, there = stairs.to_stair([[pose.x, pose.y, 0.0], [goal.x, goal.y, 0.0]])[:, :2]
+        if abs(here[1] - there[1]) < 0.10 or (here[0] <= line and there[0] <= line):
+            return [goal]
+        a, b = stairs.to_odom([[min(here[0], line), here[1], 0.0], [min(there[0], line), there[1], 0.0]])
+        route = [SE2(float(p[0]), float(p[1]), stairs.yaw) for p in (a, b)]
+        return [*route, goal]
 
     def _follow(self, traj_name: str) -> bool:
         """Send the current point of the segment's ``traj_name`` path; True when it has ended."""
@@ -230,13 +263,12 @@ class TaskPlanExecutor:
 
     def _on_next_task(self) -> None:
         if not self._queue:
-            self._climb_route = self.climb_goal(self.world) if self.climb_goal and self.settings.climb else []
-            if not self._climb_route:
+            climb = self.climb_goal(self.world) if self.climb_goal and self.settings.climb else []
+            if not climb:
                 self._go(Phase.DONE, "plan complete")
                 return
-            goal = self._climb_route.pop(0)
-            self._walk(goal.x, goal.y, goal.yaw, self.settings.climb_timeout_s)
-            route = " → ".join(f"({p.x:.2f}, {p.y:.2f})" for p in [goal, *self._climb_route])
+            self._walk_route(climb, self.settings.climb_timeout_s)
+            route = " → ".join(f"({p.x:.2f}, {p.y:.2f})" for p in climb)
             self._go(Phase.CLIMB, f"plan complete; climbing the cleared stairs via {route}")
             return
         task = self._queue.pop(0)
@@ -269,7 +301,7 @@ class TaskPlanExecutor:
             self._fail_task_safely(f"no foot path: {e}")
             return
         pose = self._seg.body_pose
-        self._walk(pose.x, pose.y, pose.yaw, self.settings.walk_timeout_s)
+        self._walk_route(self._approach_route(pose), self.settings.walk_timeout_s)
         self._go(
             Phase.ALIGN,
             f"leg {self._seg.leg}, segment {self._seg.push_from_m:.2f}→"
@@ -302,26 +334,42 @@ class TaskPlanExecutor:
             self._go(Phase.PUSH, f"at the primitive start; push attempt {self._rec.pushes}")
 
     def _on_push(self) -> None:
-        assert self._rec is not None
-        done = self._follow("push")
+        assert self._rec is not None and self._seg is not None
         fb = self.feedback
         oid = self._rec.task.object_id
+        push = self._seg.push
+        target = push.at(self._elapsed)
+        if fb.foot_position is not None:
+            # the target never leads the measured foot by more than push_max_lead_m, and once the
+            # foot has stood still in contact for a moment only by push_hold_lead_m: against an
+            # immovable object the push force stays small (contact held) while the stall window runs
+            stuck = self._stall_anchor is not None and self._now - self._stall_anchor[0] > 0.2
+            max_lead = self.settings.push_hold_lead_m if stuck else self.settings.push_max_lead_m
+            lead = target - fb.foot_position
+            n = float(np.linalg.norm(lead))
+            if n > max_lead:
+                target = fb.foot_position + lead * (max_lead / n)
+        self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, target)
         if fb.in_contact and fb.foot_position is not None:
             self.tracker.contact(oid, fb.foot_position)
             if self._stalled(fb.foot_position):
                 self.tracker.end_push(oid)
-                self.tracker.mark_static(
-                    oid, f"push stalled in contact for {self.settings.stall_window_s:.1f} s"
-                )
+                self.tracker.mark_static(oid, f"push stalled in contact for {self.settings.stall_window_s:.1f} s")
                 self._rec.outcome = TaskOutcome.MARKED_STATIC
                 self._rec.reason = "push stalled in contact"
                 self._go(Phase.RETREAT, "stall: object marked static, aborting the push")
                 return
         else:
             self._stall_anchor = None
-        if done:
-            self._end_push()
-            self._go(Phase.RETREAT, "push path complete")
+        if self._elapsed < push.duration_s:
+            return
+        reached = fb.foot_position is None or float(np.linalg.norm(push.points[-1] - fb.foot_position)) < 0.02
+        # a foot held back in contact keeps pushing until it reaches the end or the stall window ends
+        holding = fb.in_contact and self._stall_anchor is not None and not reached
+        if holding and self._elapsed < push.duration_s + self.settings.stall_window_s + 1.0:
+            return
+        self._end_push()
+        self._go(Phase.RETREAT, "push path complete" if reached or not holding else "push held without progress")
 
     def _stalled(self, foot: np.ndarray) -> bool:
         if (
@@ -341,9 +389,32 @@ class TaskPlanExecutor:
         self._visual_count0 = self.tracker.visual_update_count(oid)
 
     def _on_retreat(self) -> None:
-        if self._follow("retreat"):
+        assert self._seg is not None and self._prim is not None
+        if self._retreat is None:
+            self._retreat = self._retreat_path()
+        traj = self._retreat
+        self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, traj.at(self._elapsed))
+        if self._elapsed >= traj.duration_s:
+            self._retreat = None
             self.request = ControlRequest(ControlMode.STAND)
             self._go(Phase.STAND_DOWN, "foot back at the safe stance")
+
+    def _retreat_path(self) -> FootTrajectory:
+        """The planned return path, or — when the foot is not where that path starts (held back
+        by an immovable object, or slipped) — back off along the push, lift, and return above
+        the rest foothold before touching down."""
+        assert self._seg is not None and self._prim is not None
+        planned = self._seg.retreat
+        foot = self.feedback.foot_position
+        if foot is None or float(np.linalg.norm(foot - planned.points[0])) < 0.03:
+            return planned
+        up = np.array([0.0, 0.0, 0.08])
+        back = foot - self._prim.direction_vec * 0.06
+        rest = planned.points[-1]
+        pts = np.array([foot, back, back + up, rest + up, rest])
+        seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        times = np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / 0.15, 0.2))])
+        return FootTrajectory(times, pts)
 
     def _on_stand_down(self) -> None:
         self.request = ControlRequest(ControlMode.STAND)
@@ -434,11 +505,7 @@ class TaskPlanExecutor:
 
     def _on_climb(self) -> None:
         status = self._walk_status()
-        if status.state is WalkState.DONE and self._climb_route:
-            goal = self._climb_route.pop(0)
-            self._walk(goal.x, goal.y, goal.yaw, self.settings.climb_timeout_s)
-            self._phase_t0 = self._now
-        elif status.state is WalkState.DONE:
+        if status.state is WalkState.DONE:
             self.climbed = True
             self._go(Phase.DONE, "climbed the staircase")
         elif status.state is WalkState.FAILED or self._elapsed > self.settings.climb_timeout_s:

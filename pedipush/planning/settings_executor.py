@@ -21,5 +21,8 @@ class ExecutorSettings(BaseModel):
     climb_timeout_s: Pos = 90.0
     tripod_timeout_s: Pos = 8.0
     stand_timeout_s: Pos = 5.0
+    push_max_lead_m: Pos = 0.04  # the push target leads the measured foot by at most this
+    push_hold_lead_m: Pos = 0.008  # … and by this once the foot stands still in contact (stall watch)
+    approach_line_m: Pos = 0.65  # stance changes move sideways this far in front of the first riser
     step_back_m: Pos = 0.45  # fallback re-observation: back off this far along the stairs
     climb: bool = True

@@ -63,6 +63,8 @@ class ControlTask:
         self._tick = 0
         self._req = ControlRequest()
         self._contact = False
+        self._estimated_s = -np.inf  # stamp of the last state fed to the estimator
+        self.repeated_states = 0  # ticks that found no new state sample (estimator not fed)
 
     def tick(self, now_s: float) -> None:
         """One state-stream tick: the contact estimator every tick, the policy every
@@ -99,7 +101,11 @@ class ControlTask:
         # foot's ground reaction would read as contact); policies without phases: the request
         lifted = getattr(self.policy, "swing_leg", leg) if leg is not None else None
         self.estimator.set_leg(lifted)
-        self._contact = self.estimator.update(state).in_contact and lifted is not None
+        if state.stamp_s > self._estimated_s:  # a stream sample may be read twice (robot jitter)
+            self._contact = self.estimator.update(state).in_contact and lifted is not None
+            self._estimated_s = state.stamp_s
+        else:
+            self.repeated_states += 1
         if not policy_tick:
             return
         obs = self.builder.build(state, req.foot_target if leg else None, leg)

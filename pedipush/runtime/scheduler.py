@@ -21,6 +21,8 @@ T = TypeVar("T")
 
 #: GIL switch interval while realtime threads run (Python's default is 5 ms)
 REALTIME_SWITCH_INTERVAL_S = 0.0005
+#: a task's next run waits for the clock to pass its last run's end by at least this
+MIN_ADVANCE_S = 1e-6
 
 
 @dataclass(frozen=True)
@@ -88,14 +90,12 @@ class Scheduler:
     def request_stop(self) -> None:
         self._stop.set()
 
-    def _run_task(self, task: Task, due_s: float) -> float:
-        """Run ``task`` once; returns the clock time it was given."""
+    def _run_task(self, task: Task, due_s: float) -> None:
         stats = self.rates.stats(task.name, task.period_s)
         t0 = time.perf_counter()
         now = self.clock.now_s()
         task.fn(now)
         stats.record(time.perf_counter() - t0, lateness_s=max(0.0, now - due_s))
-        return now
 
     # ------------------------------------------------------------------ lockstep
     def run_lockstep(self, should_stop: Callable[[], bool], timeout_s: float) -> float:
@@ -151,6 +151,7 @@ class Scheduler:
     def _thread_loop(self, group: str, tasks: list[Task], timeout_s: float) -> None:
         try:
             self._loop(tasks, timeout_s, lambda: False)
+            self._stop.set()  # timed out: the groups share the timeout (an empty main group waits)
         except BaseException as e:  # handed to the main thread, which re-raises it
             log.error("task group %s failed: %s", group, e)
             self._error = e
@@ -163,22 +164,26 @@ class Scheduler:
             return
         start = self.clock.now_s()
         due = [start] * len(tasks)
+        # A task never runs twice at one clock time: a clock that moves in steps (the realtime
+        # sim) may not have moved since the task's last run, while a sample read during that
+        # run (robot state) may already carry the current time. So the next run waits for the
+        # clock to pass the time at which the last one ended.
+        ready = [-math.inf] * len(tasks)
         while not self._stop.is_set():
-            i = min(range(len(tasks)), key=due.__getitem__)
+            at = [max(d, r) for d, r in zip(due, ready, strict=True)]
+            i = min(range(len(tasks)), key=at.__getitem__)
             if due[i] > start + timeout_s:
                 return
-            self.clock.sleep_until(due[i])
+            self.clock.sleep_until(at[i])
             if self._stop.is_set():
                 return
-            ran_at = self._run_task(tasks[i], due[i])
-            # keep the grid; skip missed slots rather than bursting to catch up. A clock that
-            # moves in steps (the realtime sim) may not have moved since this run: never run a
-            # task twice at one clock time (its next slot is then the grid slot after now).
+            self._run_task(tasks[i], due[i])
+            # keep the grid; skip missed slots rather than bursting to catch up
             now = self.clock.now_s()
-            period = tasks[i].period_s
-            due[i] += period
-            if due[i] <= ran_at or due[i] < now - period:
-                due[i] += math.ceil((now - due[i]) / period + 1e-9) * period
+            ready[i] = now + MIN_ADVANCE_S
+            due[i] += tasks[i].period_s
+            if due[i] < now - tasks[i].period_s:
+                due[i] = now
             if should_stop():
                 self._stop.set()
                 return

@@ -43,7 +43,7 @@ class RunOptions:
     out_dir: Path | None = None
     plan: str | None = None  # explicit "ID:left,ID:right"
     timeout_s: float = 400.0  # clock seconds
-    warmup_frames: int = 3  # perception cycles with a staircase before the executor starts
+    warmup_frames: int = 10  # perception cycles with a staircase before the plan (spurious early objects get lost)
     rerun: bool = True
     progress: Callable[[str], None] | None = None
     on_plan: Callable[[WorldModel], None] | None = None  # e.g. evaluation matching ids to truth
@@ -165,14 +165,15 @@ class PushSession:
             log.error("perception failed on the frame at t=%.2f, frame dropped: %s: %s", frame.stamp_s,
                       type(e).__name__, e, exc_info=log.isEnabledFor(logging.DEBUG))
             return
-        if result.staircase is not None:
-            self.world.set_staircase(result.staircase)
-            if result.ground_z is not None:
-                self.world.set_ground(result.ground_z)
-            self._frames_with_stairs += 1
-            if not self._terrain_set or self._frames_with_stairs % 10 == 0:
-                self.builder.set_terrain(staircase_terrain(self.world.staircases(), result.ground_z or 0.0))
-                self._terrain_set = True
+        if result.staircase is None:
+            return  # no stair frame yet: boxes are stair-locked and clutter is undefined without treads
+        self.world.set_staircase(result.staircase)
+        if result.ground_z is not None:
+            self.world.set_ground(result.ground_z)
+        self._frames_with_stairs += 1
+        if not self._terrain_set or self._frames_with_stairs % 10 == 0:
+            self.builder.set_terrain(staircase_terrain(self.world.staircases(), result.ground_z or 0.0))
+            self._terrain_set = True
         report = self.tracker.update(
             [Detection.from_cluster(c) for c in result.clusters], frame.stamp_s, frame.sensor_pose
         )
