@@ -123,6 +123,7 @@ class TaskPlanExecutor:
         self._route: list[SE2] = []
         self._walk_timeout_s = 0.0
         self._retreat: FootTrajectory | None = None
+        self._push_open = False
 
     # ------------------------------------------------------------------ public
     @property
@@ -368,7 +369,9 @@ class TaskPlanExecutor:
         holding = fb.in_contact and self._stall_anchor is not None and not reached
         if holding and self._elapsed < push.duration_s + self.settings.stall_window_s + 1.0:
             return
-        self._end_push()
+        # the push stays open in the tracker until the foot is back: while the leg retreats it still
+        # hides the object, and partial views would corrupt the visual update (it is taken after)
+        self._push_open = True
         self._go(Phase.RETREAT, "push path complete" if reached or not holding else "push held without progress")
 
     def _stalled(self, foot: np.ndarray) -> bool:
@@ -396,6 +399,9 @@ class TaskPlanExecutor:
         self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, traj.at(self._elapsed))
         if self._elapsed >= traj.duration_s:
             self._retreat = None
+            if self._push_open:
+                self._push_open = False
+                self._end_push()
             self.request = ControlRequest(ControlMode.STAND)
             self._go(Phase.STAND_DOWN, "foot back at the safe stance")
 

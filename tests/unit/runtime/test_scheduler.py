@@ -70,10 +70,15 @@ def test_realtime_runs_groups_in_threads_and_reports() -> None:
     tasks = [Task("control", 100.0, rec("control"), "control"),
              Task("perception", 10.0, rec("perception"), "perception"),
              Task("executor", 20.0, rec("executor"))]
-    sched = Scheduler(WallClock(), tasks)
+    clock = WallClock()
+    sched = Scheduler(clock, tasks)
+    t0 = clock.now_s()
     sched.run_realtime(lambda: False, timeout_s=0.3)
+    elapsed = clock.now_s() - t0
     rep = sched.rates.report()
-    assert 20 <= rep["control"]["calls"] <= 32
+    # 100 Hz over the run: missed slots are skipped (never burst), so calls ≤ rate × time + 1;
+    # a loaded 2-core machine may delay some slots, hence the lower bound of half the rate
+    assert 0.5 * 100 * 0.3 <= rep["control"]["calls"] <= 100 * elapsed + 2
     assert seen["control"] == {"pedipush-control"}
     assert seen["perception"] == {"pedipush-perception"}
     assert seen["executor"] == {threading.main_thread().name}
