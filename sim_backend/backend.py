@@ -1,4 +1,4 @@
-"""The ``sim`` backend: scene → MuJoCo world, SimRobot, simulated ZED and the lockstep clock."""
+"""The ``sim`` backend: scene → MuJoCo world, SimRobot, simulated ZED and a lockstep or realtime clock."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from hal.registry import Backend
 from pedipush.config import PedipushConfig, load_scene
 from pedipush.scene import Scene
 from sim_backend.camera import SimZedCamera
-from sim_backend.clock import SimClock
+from sim_backend.clock import RealtimeSimClock, SimClock
 from sim_backend.robot import SimRobot
 from sim_backend.scene_builder import BuiltScene, build_scene
 from sim_backend.truth import SceneTruth
@@ -31,6 +31,7 @@ class SimHandle:
     robot: SimRobot
     camera: SimZedCamera
     scene: Scene
+    clock: SimClock | RealtimeSimClock | None = None
 
 
 def open_sim_backend(config: PedipushConfig, scene: Scene | None = None, **camera_kw: Any) -> Backend:
@@ -39,6 +40,10 @@ def open_sim_backend(config: PedipushConfig, scene: Scene | None = None, **camer
     Random streams are independent and seeded from the trial seed (scene seed or
     ``sim.seed``, plus ``sim.trial``): one for the robot (odometry drift, sensor noise), one
     for the camera. ``camera_kw`` goes to :class:`SimZedCamera` (e.g. ``always_on=True``).
+
+    With ``sim.realtime`` the clock is a :class:`RealtimeSimClock`: its physics thread starts
+    here (once robot and camera are connected) and stops in ``backend.close()`` (first of the
+    closers); the camera then renders on demand in the reader's thread, never in physics.
     """
     sim = config.sim
     scene = scene if scene is not None else load_scene(sim.scene)
@@ -47,12 +52,21 @@ def open_sim_backend(config: PedipushConfig, scene: Scene | None = None, **camer
     seq = np.random.SeedSequence([built.truth.seed + sim.trial, 0x5EED])
     robot_rng, camera_rng = (np.random.default_rng(s) for s in seq.spawn(2))
     robot = SimRobot(world, config.robot, sim, scene.randomize.odometry_drift_m_per_m, robot_rng)
+    if sim.realtime:
+        if camera_kw.pop("always_on", False):
+            log.warning("sim backend: always_on ignored in realtime mode (frames render on demand)")
+        camera_kw["on_demand"] = True
     camera = SimZedCamera(world, scene.camera, robot, camera_rng, sim.camera_rate_hz, **camera_kw)
     robot.connect()
     camera.connect()
+    clock: SimClock | RealtimeSimClock = RealtimeSimClock(world) if sim.realtime else SimClock(world)
     handle = SimHandle(world=world, truth=built.truth, built=built, robot=robot, camera=camera,
-                       scene=scene)
-    backend = Backend("sim", robot, camera, SimClock(world), handle=handle)
+                       scene=scene, clock=clock)
+    backend = Backend("sim", robot, camera, clock, handle=handle)
     backend._closers.extend([robot.disconnect, camera.disconnect])
-    log.info("sim backend: scene %s trial %d seed %d", scene.name, sim.trial, built.truth.seed)
+    if isinstance(clock, RealtimeSimClock):
+        backend._closers.append(clock.stop)  # closers run in reverse: physics stops first
+        clock.start()
+    log.info("sim backend: scene %s trial %d seed %d%s", scene.name, sim.trial, built.truth.seed,
+             " (realtime)" if sim.realtime else "")
     return backend

@@ -6,6 +6,7 @@ import functools
 import logging
 import math
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Protocol
 
@@ -56,13 +57,20 @@ class SimZedCamera(ContextLifecycle):
     Frames are rendered at ``rate_hz`` by a world controller while someone reads them (a
     ``read_latest`` call within the last ``idle_after_s``), or always with ``always_on``; an
     idle camera renders on demand at the next ``read_latest``. So nobody asking costs nothing.
+
+    With ``on_demand`` (the realtime sim) no world controller is registered: the physics
+    thread must not spend 30–80 ms per frame. ``read_latest`` renders in the *caller's*
+    thread when the latest frame is older than a camera period: under the world's lock it
+    copies the state (qpos, mocap poses, sim time, odometry), then runs ``mj_kinematics`` on
+    a private MjData and casts the rays from it with the lock released, so physics keeps
+    stepping during the frame. The frame is stamped with the sim time of that copy.
     """
 
     def __init__(self, world: Any, camera_spec: CameraSpec, robot: _OdomSource | None = None,
                  rng: np.random.Generator | None = None, rate_hz: float = 10.0, *,
                  dropout: float = 0.02, flying_prob: float = 0.5, always_on: bool = False,
                  idle_after_s: float = 1.0, baseline_m: float = ZED_BASELINE_M,
-                 ray_threads: int | None = None) -> None:
+                 ray_threads: int | None = None, on_demand: bool = False) -> None:
         self.world, self.spec, self.robot = world, camera_spec, robot
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.rate_hz, self.dropout, self.flying_prob = rate_hz, dropout, flying_prob
@@ -70,6 +78,10 @@ class SimZedCamera(ContextLifecycle):
         self.ray_threads = ray_threads if ray_threads is not None else min(2, os.cpu_count() or 1)
         self.model: mujoco.MjModel = world.model
         self.data: mujoco.MjData = world.data
+        self.on_demand = on_demand
+        #: private MjData for on-demand frames (its kinematics are recomputed per frame)
+        self._render_data: mujoco.MjData | None = mujoco.MjData(self.model) if on_demand else None
+        self._render_lock = threading.Lock()  # one frame at a time (shared ray buffers, rng)
         self._site = self.model.site(names.CAMERA_SITE).id
         w, h = camera_spec.resolution
         self.width, self.height, self.f = w, h, focal_px(camera_spec)
@@ -89,7 +101,7 @@ class SimZedCamera(ContextLifecycle):
         self._latest: PointCloudFrame | None = None
         self._last_request_s = -math.inf
         self._mask_self()
-        if hasattr(world, "add_controller"):
+        if hasattr(world, "add_controller") and not on_demand:
             world.add_controller(self._tick, rate_hz)
 
     # ------------------------------------------------------------------ lifecycle
@@ -104,6 +116,12 @@ class SimZedCamera(ContextLifecycle):
         if not self.connected:
             raise NotConnectedError("simulated ZED camera is not connected")
         now = self._now()
+        if self.on_demand:
+            latest = self._latest
+            if latest is None or now - latest.stamp_s >= 1.0 / self.rate_hz - 1e-9:
+                latest = self.capture_snapshot()
+            self._last_request_s = now
+            return latest if self._now() - latest.stamp_s <= max_age_s + 1e-9 else None
         idle = now - self._last_request_s > self.idle_after_s and not self.always_on
         self._last_request_s = now
         if self._latest is None or idle:
@@ -120,10 +138,11 @@ class SimZedCamera(ContextLifecycle):
         return float(getattr(self.world, "time_s", self.data.time))
 
     # ------------------------------------------------------------------ rendering
-    def world_T_camera(self) -> FloatArray:
+    def world_T_camera(self, data: mujoco.MjData | None = None) -> FloatArray:
+        d = self.data if data is None else data
         t = np.eye(4)
-        t[:3, :3] = self.data.site_xmat[self._site].reshape(3, 3)
-        t[:3, 3] = self.data.site_xpos[self._site]
+        t[:3, :3] = d.site_xmat[self._site].reshape(3, 3)
+        t[:3, 3] = d.site_xpos[self._site]
         return t
 
     def _mask_self(self) -> None:
@@ -146,14 +165,15 @@ class SimZedCamera(ContextLifecycle):
             log.debug("camera: %d of %d rays always hit the camera body below %.1f m; not cast",
                       int((~self._cast).sum()), len(self._cast), MIN_RANGE_M)
 
-    def true_depth(self) -> FloatArray:
+    def true_depth(self, data: mujoco.MjData | None = None) -> FloatArray:
         """Noise-free depth along the optical axis (H·W,), +inf where no geom is hit."""
-        w_t_c = self.world_T_camera()
+        d = self.data if data is None else data
+        w_t_c = self.world_T_camera(d)
         sel = self._cast
         vec = _rotate(self._dirs[sel], w_t_c[:3, :3])
         n = len(vec)
         gid, dist = self._geomid[:n], self._dist[:n]
-        self._cast_rays(w_t_c[:3, 3].copy(), vec, gid, dist)
+        self._cast_rays(w_t_c[:3, 3].copy(), vec, gid, dist, d)
         if n == len(sel):
             self.last_geomid = gid.copy()
             dist_all = dist
@@ -165,25 +185,47 @@ class SimZedCamera(ContextLifecycle):
         return np.where(self.last_geomid >= 0, dist_all * self._cos, np.inf)
 
     def _cast_rays(self, origin: FloatArray, vec: FloatArray, gid: npt.NDArray[np.int32],
-                   dist: FloatArray) -> None:
+                   dist: FloatArray, data: mujoco.MjData) -> None:
         """mj_multiRay over ``vec`` (N, 3), split into ``ray_threads`` chunks (it releases the GIL)."""
         n = len(vec)
         if self.ray_threads <= 1 or n < 20000:
-            mujoco.mj_multiRay(self.model, self.data, origin, vec.ravel(), None, 1, -1, gid, dist,
+            mujoco.mj_multiRay(self.model, data, origin, vec.ravel(), None, 1, -1, gid, dist,
                                None, n, MAX_RANGE_M / 0.2)
             return
         bounds = np.linspace(0, n, self.ray_threads + 1).astype(int)
 
         def part(k: int) -> None:
             a, b = bounds[k], bounds[k + 1]
-            mujoco.mj_multiRay(self.model, self.data, origin, vec[a:b].ravel(), None, 1, -1,
+            mujoco.mj_multiRay(self.model, data, origin, vec[a:b].ravel(), None, 1, -1,
                                gid[a:b], dist[a:b], None, int(b - a), MAX_RANGE_M / 0.2)
 
         list(_pool(self.ray_threads).map(part, range(self.ray_threads)))
 
-    def capture(self) -> PointCloudFrame:
-        """Render one frame now (sim time) and return it (also kept as the latest)."""
-        z_true = self.true_depth()
+    def capture_snapshot(self) -> PointCloudFrame:
+        """Render one frame of the current state without holding the world's lock while the
+        rays are cast (see the class doc); safe while a physics thread steps the world."""
+        rd = self._render_data
+        if rd is None:
+            rd = self._render_data = mujoco.MjData(self.model)
+        with self._render_lock:
+            with self.world.lock:
+                rd.qpos[:] = self.data.qpos
+                rd.mocap_pos[:] = self.data.mocap_pos
+                rd.mocap_quat[:] = self.data.mocap_quat
+                stamp = self._now()
+                o_t_w = self.robot.odom_T_world() if self.robot is not None else np.eye(4)
+            rd.time = stamp
+            mujoco.mj_kinematics(self.model, rd)
+            return self.capture(rd, stamp, o_t_w)
+
+    def capture(self, data: mujoco.MjData | None = None, stamp_s: float | None = None,
+                odom_T_world: FloatArray | None = None) -> PointCloudFrame:
+        """Render one frame now (sim time) and return it (also kept as the latest).
+
+        By default from the world's own MjData, the current sim time and the robot's odometry;
+        ``capture_snapshot`` passes a private copy and the values read with it.
+        """
+        z_true = self.true_depth(data)
         z = self._flying_pixels(z_true)
         valid = (z >= MIN_RANGE_M) & (z <= MAX_RANGE_M)  # inf (no hit) fails the test
         idx = np.flatnonzero(valid)
@@ -195,13 +237,17 @@ class SimZedCamera(ContextLifecycle):
         valid[idx] = True
         z_noisy = self.f * self.baseline_m / disp
         pts_cam = self._dirs[idx] * (z_noisy / self._cos[idx])[:, None]
-        w_t_c = self.world_T_camera()
-        o_t_w = self.robot.odom_T_world() if self.robot is not None else np.eye(4)
+        w_t_c = self.world_T_camera(data)
+        if odom_T_world is not None:
+            o_t_w = odom_T_world
+        else:
+            o_t_w = self.robot.odom_T_world() if self.robot is not None else np.eye(4)
         o_t_c = o_t_w @ w_t_c
         pts_odom = _rotate(pts_cam, o_t_c[:3, :3]) + o_t_c[:3, 3]
         self.last_valid = valid
         self.frames_rendered += 1
-        frame = PointCloudFrame(stamp_s=self._now(), points=pts_odom, sensor_pose=o_t_c)
+        stamp = self._now() if stamp_s is None else stamp_s
+        frame = PointCloudFrame(stamp_s=stamp, points=pts_odom, sensor_pose=o_t_c)
         self._latest = frame
         return frame
 

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import enum
+import functools
 import logging
+from collections.abc import Callable
+from typing import Concatenate, ParamSpec, TypeVar
 
 import mujoco
 import numpy as np
@@ -32,6 +35,20 @@ from sim_backend.world import Controller, SimWorld
 log = logging.getLogger(__name__)
 
 STAND_KD_SCALE = 5.0
+
+P = ParamSpec("P")
+R = TypeVar("R")
+
+
+def _locked(fn: Callable[Concatenate[SimRobot, P], R]) -> Callable[Concatenate[SimRobot, P], R]:
+    """Run a SimRobot method under the world's lock (a realtime physics thread may be stepping)."""
+
+    @functools.wraps(fn)
+    def wrapper(self: SimRobot, *args: P.args, **kwargs: P.kwargs) -> R:
+        with self.world.lock:
+            return fn(self, *args, **kwargs)
+
+    return wrapper
 
 
 class Mode(enum.Enum):
@@ -95,11 +112,13 @@ class SimRobot(ContextLifecycle):
         self._hold_current(ramp=False)
 
     # ------------------------------------------------------------------ lifecycle
+    @_locked
     def connect(self) -> None:
         if not self.connected:
             self._controller = self.world.add_controller(self._tick, self.internal_rate_hz, "sim_robot")
             self.connected = True
 
+    @_locked
     def disconnect(self) -> None:
         if self._controller is not None:
             self._controller.remove()
@@ -111,18 +130,22 @@ class SimRobot(ContextLifecycle):
             raise NotConnectedError("sim robot is not connected (call connect())")
 
     # ------------------------------------------------------------------ true state helpers
+    @_locked
     def joint_positions(self) -> FloatArray:
         return self.data.qpos[self._qadr].copy()
 
+    @_locked
     def joint_velocities(self) -> FloatArray:
         return self.data.qvel[self._dadr].copy()
 
+    @_locked
     def pin_state(self) -> tuple[FloatArray, FloatArray]:
         """True (q, v) in pinocchio conventions."""
         qpos = np.concatenate([self.data.qpos[self._rq: self._rq + 7], self.joint_positions()])
         qvel = np.concatenate([self.data.qvel[self._rv: self._rv + 6], self.joint_velocities()])
         return self.rb.from_mujoco(qpos, qvel)
 
+    @_locked
     def true_body_pose(self) -> FloatArray:
         """4x4 world_T_body (ground truth)."""
         t = np.eye(4)
@@ -130,10 +153,12 @@ class SimRobot(ContextLifecycle):
         t[:3, 3] = self.data.xpos[self._base]
         return t
 
+    @_locked
     def odom_T_world(self) -> FloatArray:
         """4x4 transform from the true world to the robot's drifted odometry frame."""
         return self._odom_T_world.copy()
 
+    @_locked
     def foot_contacts(self) -> tuple[bool, bool, bool, bool]:
         """Foot sphere in contact with anything (MuJoCo contacts), legs fl, fr, hl, hr."""
         n = self.data.ncon
@@ -146,6 +171,7 @@ class SimRobot(ContextLifecycle):
     def knee_torque_limit(self, knee_q: FloatArray) -> FloatArray:
         return np.interp(knee_q, self._knee_angles, self._knee_tau)
 
+    @_locked
     def torque_limits(self) -> FloatArray:
         """(12,) current torque limits (knee from the table at the current knee angle)."""
         lim = np.empty(NUM_JOINTS)
@@ -205,6 +231,7 @@ class SimRobot(ContextLifecycle):
         self._odom_T_world[:3, 3] = self.drift_m_per_m * self.path_length_m * self._drift_dir
 
     # ------------------------------------------------------------------ hal Robot
+    @_locked
     def read_state(self) -> RobotState:
         self._require()
         if self._pending_stop is not None:
@@ -225,6 +252,7 @@ class SimRobot(ContextLifecycle):
         body = BodyState(pose[:3, 3], quat, lin, ang)
         return RobotState(self.world.time_s, JointState(q, qd, load), body, self.foot_contacts())
 
+    @_locked
     def clamp_command(self, cmd: JointCommand) -> JointCommand:
         """The command after clamping to joint and torque limits (what would be sent)."""
         tau = self.torque_limits()
@@ -237,6 +265,7 @@ class SimRobot(ContextLifecycle):
             stamp_s=self.world.time_s,
         )
 
+    @_locked
     def send_joint_command(self, cmd: JointCommand) -> JointCommand:
         self._require()
         if self.mode is not Mode.JOINT:
@@ -249,6 +278,7 @@ class SimRobot(ContextLifecycle):
         self.last_sent = sent
         return sent
 
+    @_locked
     def enter_joint_control(self) -> None:
         self._require()
         if self.mode is Mode.WALK:
@@ -256,10 +286,12 @@ class SimRobot(ContextLifecycle):
         self.mode = Mode.JOINT
         self._last_cmd_s = self.world.time_s  # the current stand command stays until the first one
 
+    @_locked
     def exit_joint_control(self) -> None:
         if self.mode is Mode.JOINT:
             self._hold_current(ramp=True, home=self.walker.home_from_feet())
 
+    @_locked
     def stand(self) -> None:
         """Built-in stand: ramp (0.5 s) to a four-leg stance over the feet, PD + feed-forward."""
         self._require()
@@ -267,6 +299,7 @@ class SimRobot(ContextLifecycle):
             self.walker.cancel("stand requested")
         self._hold_current(ramp=True, home=self.walker.home_from_feet())
 
+    @_locked
     def start_walk(self, goal: WalkGoal) -> None:
         self._require()
         if self.mode is Mode.JOINT:
@@ -274,19 +307,23 @@ class SimRobot(ContextLifecycle):
         self.mode = Mode.WALK
         self.walker.start(goal, self.world.time_s)
 
+    @_locked
     def walk_status(self) -> WalkStatus:
         return self.walker.status()
 
+    @_locked
     def safe_stop(self) -> None:
         if self.mode is Mode.WALK:
             self.walker.cancel("safe stop")
         self._hold_current(ramp=True, home=self.walker.home_from_feet())
 
     # ------------------------------------------------------------------ used by the walker
+    @_locked
     def set_home(self, home: FloatArray) -> None:
         """Standing pose the built-in stand returns to (set by the walker after each move)."""
         self.standing.start(home, home, self.world.time_s)
 
+    @_locked
     def finish_walk(self, status: WalkStatus) -> None:
         if status.state in (WalkState.DONE, WalkState.FAILED):
             self.mode = Mode.STAND

@@ -3,11 +3,15 @@
 Controllers run at their own rate *before* the physics steps that follow their tick; between
 ticks physics runs in one ``mj_step(model, data, nstep)`` call, so there is no Python work per
 physics step. A controller period is rounded to a whole number of physics steps.
+
+``SimWorld.lock`` (re-entrant) is held while ``advance_to`` steps and by every SimRobot call
+that touches MjData, so a realtime physics thread and caller threads never interleave.
 """
 
 from __future__ import annotations
 
 import logging
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -28,9 +32,10 @@ class Controller:
     active: bool = True
 
     def remove(self) -> None:
-        self.active = False
-        if self in self.world._controllers:
-            self.world._controllers.remove(self)
+        with self.world.lock:
+            self.active = False
+            if self in self.world._controllers:
+                self.world._controllers.remove(self)
 
 
 class SimWorld:
@@ -42,6 +47,9 @@ class SimWorld:
         self._step = round(float(data.time) / self.dt)
         self._controllers: list[Controller] = []
         self._ids: dict[tuple[int, str], int] = {}
+        #: held while stepping and while any caller reads or writes MjData (re-entrant:
+        #: controllers run inside ``advance_to`` may call robot methods that take it too)
+        self.lock = threading.RLock()
         mujoco.mj_forward(model, data)
 
     # ------------------------------------------------------------------ time
@@ -60,12 +68,16 @@ class SimWorld:
             raise ValueError(f"controller rate must be positive, got {rate_hz}")
         period = max(1, round(1.0 / (rate_hz * self.dt)))
         c = Controller(fn, period, self._step, name or getattr(fn, "__name__", "controller"), self)
-        self._controllers.append(c)
+        with self.lock:
+            self._controllers.append(c)
         return c
 
     def advance_to(self, t_s: float) -> None:
         """Step physics until sim time reaches ``t_s`` (to the step), running due controllers."""
-        target = round(t_s / self.dt)
+        with self.lock:
+            self._advance_to(round(t_s / self.dt))
+
+    def _advance_to(self, target: int) -> None:
         self._resync()
         while True:
             for c in list(self._controllers):
@@ -94,7 +106,8 @@ class SimWorld:
 
     def forward(self) -> None:
         """Recompute derived quantities after an external qpos/qvel edit."""
-        mujoco.mj_forward(self.model, self.data)
+        with self.lock:
+            mujoco.mj_forward(self.model, self.data)
 
     # ------------------------------------------------------------------ names → ids (once)
     def _id(self, obj: int, name: str) -> int:
