@@ -25,6 +25,7 @@ from hal.types import (
     WalkStatus,
 )
 from pedipush.config import RobotConfig, SimConfig
+from pedipush.control.pedipulator import JointLimits
 from pedipush.control.rigid_body import RigidBodyModel
 from sim_backend import names
 from sim_backend.locomotion import KinematicWalker
@@ -82,14 +83,9 @@ class SimRobot(ContextLifecycle):
         self._knee_q = self._qadr[2::3]
         self._foot_geoms = np.array([world.geom_id(g) for g in names.FOOT_GEOMS])
         self._base = world.body_id(names.ROBOT_ROOT_BODY)
-        lim = robot_cfg.joint_limits
-        self.q_lower = np.array([lim.hx.lower, lim.hy.lower, lim.kn.lower] * 4)
-        self.q_upper = np.array([lim.hx.upper, lim.hy.upper, lim.kn.upper] * 4)
-        self._hip_tau = np.array([robot_cfg.torque_limits["hx"], robot_cfg.torque_limits["hy"]])
-        table = np.array(robot_cfg.knee_torque_table, dtype=np.float64)
-        self._knee_angles, self._knee_tau = table[:, 0], table[:, 1]
-        self.kp_default = np.array(robot_cfg.kp.per_joint())
-        self.kd_default = np.array(robot_cfg.kd.per_joint())
+        self.limits = JointLimits(robot_cfg)  # the same limits the policies clamp to
+        self.q_lower, self.q_upper = self.limits.lower, self.limits.upper
+        self.kp_default, self.kd_default = self.limits.kp, self.limits.kd
         #: The built-in stand damps harder than the configured joint gains (a lateral sway that
         #: rings for seconds at ×1 settles in ≈ 1 s at ×5); stable because MuJoCo integrates
         #: the actuator damping implicitly.
@@ -169,15 +165,14 @@ class SimRobot(ContextLifecycle):
         return (bool(hit[0]), bool(hit[1]), bool(hit[2]), bool(hit[3]))
 
     def knee_torque_limit(self, knee_q: FloatArray) -> FloatArray:
-        return np.interp(knee_q, self._knee_angles, self._knee_tau)
+        return self.limits.knee_torque_limit(knee_q)
 
     @_locked
     def torque_limits(self) -> FloatArray:
         """(12,) current torque limits (knee from the table at the current knee angle)."""
-        lim = np.empty(NUM_JOINTS)
-        lim[0::3], lim[1::3] = self._hip_tau[0], self._hip_tau[1]
-        lim[2::3] = self.knee_torque_limit(self.data.qpos[self._knee_q])
-        return lim
+        q = np.zeros(NUM_JOINTS)
+        q[2::3] = self.data.qpos[self._knee_q]
+        return self.limits.torque_limit(q)
 
     # ------------------------------------------------------------------ actuators
     def _apply(self, position: FloatArray, velocity: FloatArray, load: FloatArray,

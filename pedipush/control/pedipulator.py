@@ -38,6 +38,10 @@ class JointLimits:
     def clamp_position(self, q: npt.ArrayLike) -> FloatArray:
         return np.clip(np.asarray(q, dtype=np.float64), self.lower, self.upper)
 
+    def knee_torque_limit(self, knee_q: npt.ArrayLike) -> FloatArray:
+        """Knee torque limit (N·m) at knee angles ``knee_q`` (piecewise linear table)."""
+        return np.asarray(np.interp(np.asarray(knee_q, dtype=np.float64), self._knee_q, self._knee_tau))
+
     def torque_limit(self, q: npt.ArrayLike) -> FloatArray:
         """Per-joint torque limit at joint angles ``q`` (the knee's depends on its angle)."""
         qa = np.asarray(q, dtype=np.float64)
