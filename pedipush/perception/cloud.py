@@ -74,3 +74,23 @@ def voxel_down_counted(points: FloatArray, voxel_m: float, min_count: int) -> Fl
     sums = np.column_stack([np.bincount(inv, weights=points[:, i]) for i in range(3)])
     cent = sums / counts[:, None]
     return cent[counts >= min_count]
+
+
+def sensor_axes(sensor_pose: FloatArray) -> tuple[int, int]:
+    """(forward, up) sensor axes: x/z (body convention) or, for an optical frame, z/−y."""
+    return (0, 2) if abs(sensor_pose[2, 0]) <= 0.9 else (2, 1)
+
+
+def bottom_slope(points: FloatArray, sensor_pose: FloatArray, stride: int = 16) -> float | None:
+    """The image's lower border as a vertical ray slope (up / forward, sensor frame), from the
+    frame's own points (the lowest 0.5 %): no intrinsics needed. None without enough points."""
+    fwd, up = sensor_axes(sensor_pose)
+    d = (points[::stride] - sensor_pose[:3, 3]) @ sensor_pose[:3, :3]
+    ok = d[:, fwd] > 0.05
+    if ok.sum() < 50:
+        return None
+    sl = d[ok, up] / d[ok, fwd]
+    if up == 1:  # optical frames: y points down
+        sl = -sl
+    k = int(0.005 * len(sl))
+    return float(np.partition(sl, k)[k])

@@ -15,6 +15,7 @@ from pedipush.world.objects import MovablePrimitive
 from pedipush.world.staircase import Staircase
 
 log = logging.getLogger(__name__)
+POST_M = 0.08  # laterally narrower clusters are parts of a larger object (objects are ≥ 10 cm)
 
 
 @dataclass(frozen=True)
@@ -140,7 +141,10 @@ def _merge_lanes(
                 if a.step_index != b.step_index or a.step_index == 0:
                     continue
                 (a0, a1), (b0, b1) = _lane(a.box, stair), _lane(b.box, stair)
-                if min(a1, b1) - max(a0, b0) > 0.5 * min(a1 - a0, b1 - b0):
+                overlap, narrow = min(a1, b1) - max(a0, b0), min(a1 - a0, b1 - b0)
+                # a post narrower than any object (a hollow frame's bar split off at its
+                # hidden corner) joins the cluster it nearly touches
+                if overlap > 0.5 * narrow or (narrow < POST_M and overlap > 0.0):
                     pts = np.vstack([a.points, b.points])
                     box, k, _ = stair_aligned_box(pts, stair, ground_z, sensor_z)
                     big = bool((box.size > np.array(cfg.robot_capability)).any())
@@ -152,6 +156,44 @@ def _merge_lanes(
             if merged:
                 break
     return out
+
+
+def _split_at_height_step(cp: FloatArray, stair: Staircase | None, bin_m: float = 0.02, w: int = 5) -> list[FloatArray]:
+    """Split where the top height along the step (max z per 2 cm stair-y bin) steps by > 6 cm
+    between the medians of the ``w`` bins on either side (10 cm of cluster each; a single
+    sparse bin's dip does not count): two objects of different heights side by side."""
+    if stair is None:
+        return [cp]
+    y = ((cp[:, :2] - stair.origin[:2]) @ rot2(stair.yaw))[:, 1]
+    b = ((y - y.min()) / bin_m).astype(np.int64)
+    top = np.full(int(b.max()) + 1, np.nan)
+    np.fmax.at(top, b, cp[:, 2])
+    if len(top) < 2 * w:
+        return [cp]
+    fill = np.maximum.accumulate(np.where(np.isnan(top), 0, np.arange(len(top))))
+    top = top[fill]  # empty bins take the previous bin's height (bin 0 is never empty)
+    cuts = np.arange(w, len(top) - w + 1)
+    step = np.array([abs(np.median(top[k - w : k]) - np.median(top[k : k + w])) for k in cuts])
+    if step.max() < 0.06:
+        return [cp]
+    cut = y.min() + int(cuts[int(np.argmax(step))]) * bin_m
+    return [cp[y < cut], cp[y >= cut]]
+
+
+def _split_oversized(
+    cp: FloatArray, stair: Staircase | None, ground_z: float, sensor_z: float | None, cfg: PerceptionConfig
+) -> list[FloatArray]:
+    """A cluster larger than the robot can push may be two objects standing 2–4 cm apart
+    (DBSCAN joins them): split it where its top height steps (see ``_split_at_height_step``)."""
+    if len(cp) < 2 * cfg.min_cluster_points:
+        return [cp]
+    box, _, _ = stair_aligned_box(cp, stair, ground_z, sensor_z)
+    if not (box.size > np.array(cfg.robot_capability)).any():
+        return [cp]
+    parts = _split_at_height_step(cp, stair)
+    if len(parts) > 1:
+        log.debug("oversized cluster %s split at a height step", np.round(box.size, 2).tolist())
+    return parts
 
 
 def segment_clutter(
@@ -182,8 +224,9 @@ def segment_clutter(
     near_pts = pts[near]
     out: list[Cluster] = []
     n_robot = n_tiny = n_unsup = 0
-    for lab in range(int(labels.max()) + 1 if len(labels) else 0):
-        cp = kept[labels == lab]
+    groups = [kept[labels == lab] for lab in range(int(labels.max()) + 1 if len(labels) else 0)]
+    groups = [g for cp in groups for g in _split_oversized(cp, stair, ground_z, sensor_z, cfg)]
+    for cp in groups:
         if len(cp) < cfg.min_cluster_points:
             n_tiny += 1
             continue

@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hal.types import PointCloudFrame
-from pedipush.perception.cloud import normals, valid_mask, voxel_down
+from pedipush.perception.cloud import bottom_slope, normals, valid_mask, voxel_down
 from pedipush.perception.clutter import Cluster, ClutterStats, segment_clutter
 from pedipush.perception.labels import LabelArray, PointLabel, label_valid
 from pedipush.perception.primitives import movable_primitives
@@ -103,6 +103,7 @@ class Perception:
         warnings: list[str] = []
         if frame.frame != "odom":
             warnings.append(f"cloud frame is {frame.frame!r}, expected 'odom'")
+        d2 = np.zeros(0)  # squared range per input point (known sensor only)
         if sensor is not None:
             d_all = pts_all - sensor
             d2 = np.einsum("ij,ij->i", d_all, d_all)  # NaN compares False
@@ -118,12 +119,25 @@ class Perception:
         gz = ground_z if ground_z is not None else self.estimator.ground_z
         if gz is None:
             gz = ground_level(pts[:, 2], None if sensor is None else float(sensor[2]))
-        not_ground = np.abs(pts[:, 2] - gz) > 0.02 if gz is not None else np.ones(len(pts), bool)
+        if gz is None:
+            not_ground = np.ones(len(pts), bool)
+        elif delta is not None:
+            # far ground is noisy (σ ≈ coeff·d² along the ray): beyond 2.5 m the band grows as
+            # the ground label's does, capped below the lowest rise (a yawed camera sees much
+            # far ground; left in, it out-votes the treads in the climb-direction test)
+            dz = np.abs(pts[:, 2] - gz)
+            not_ground = dz > 0.02
+            far = np.flatnonzero(not_ground & (d2[idx] > 2.5**2) & (dz < 0.06))
+            kd = 2.5 * cfg.depth_noise_coeff * np.sqrt(d2[idx[far]])
+            not_ground[far] = dz[far] > 0.02 + kd * np.abs(delta[far, 2])
+        else:
+            not_ground = np.abs(pts[:, 2] - gz) > 0.02
         ds = voxel_down(pts[not_ground], cfg.stair_voxel_m)
         nrm = normals(ds, cfg.normal_radius_m, max_nn=10, viewpoint=sensor)
         timing["preprocess"] = 1e3 * (time.perf_counter() - t)
         t = time.perf_counter()
-        meas = detect_staircase(ds, nrm, pose if pose_ok else None, cfg, self.estimator.prior(), gz)
+        bottom = bottom_slope(pts, pose) if pose_ok else None
+        meas = detect_staircase(ds, nrm, pose if pose_ok else None, cfg, self.estimator.prior(), gz, bottom)
         stair = self.estimator.update(meas) if meas is not None else self.estimator.staircase()
         if meas is None:
             warnings.append("no staircase in this frame" + (" (keeping the previous estimate)" if stair else ""))

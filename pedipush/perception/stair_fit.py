@@ -127,6 +127,36 @@ def _fit_rise(levels: list[tuple[float, int]], risers: list[_Riser], z0: float, 
     return best
 
 
+def _one_per_index(risers: list[_Riser], cfg: PerceptionConfig | None = None) -> list[_Riser]:
+    """One riser per step index, sorted by index.
+
+    Where several planes claim one index (an object's front face stands on the tread in front
+    of the true riser), keep the combination whose planes lie best on one line u = u0 + i·run
+    (risers are equally spaced); with a single index, the laterally widest plane.
+    """
+    groups: dict[int, list[_Riser]] = {}
+    for r in risers:
+        groups.setdefault(r.index, []).append(r)
+    if all(len(g) == 1 for g in groups.values()):
+        return sorted(risers, key=lambda r: r.index)
+    keys = sorted(groups)
+    widest = [max(groups[k], key=lambda r: r.v_hi - r.v_lo) for k in keys]
+    if len(keys) < 2:
+        return widest
+    lo, hi = cfg.run_range_m if cfg is not None else (0.15, 0.45)
+    best, best_score = widest, math.inf
+    for combo in itertools.islice(itertools.product(*(groups[k] for k in keys)), 256):
+        i = np.array([r.index for r in combo], dtype=float)
+        uu = np.array([r.u for r in combo])
+        b, a = np.polyfit(i, uu, 1)
+        if not lo <= b <= hi:
+            continue
+        score = float(np.abs(uu - a - b * i).max()) - 1e-3 * sum(r.v_hi - r.v_lo for r in combo)
+        if score < best_score:
+            best, best_score = list(combo), score
+    return best
+
+
 def _wlsq(i: FloatArray, y: FloatArray, w: FloatArray) -> tuple[float, float, float]:
     """Weighted line fit y = a + b·i → (a, b, σ_b)."""
     W = w.sum()
@@ -140,9 +170,25 @@ def _wlsq(i: FloatArray, y: FloatArray, w: FloatArray) -> tuple[float, float, fl
     return a, b, math.sqrt(s2 / (sii / W * len(i)) + 1e-12)
 
 
-def _in_view(p: FloatArray, sensor_pose: FloatArray | None, hfov_deg: float) -> bool:
+def _slope(p: FloatArray, sensor_pose: FloatArray) -> float:
+    """Vertical ray slope of odom point ``p`` in the sensor frame (see ``cloud.bottom_slope``)."""
+    from pedipush.perception.cloud import sensor_axes
+
+    fwd, up = sensor_axes(sensor_pose)
+    d = sensor_pose[:3, :3].T @ (p - sensor_pose[:3, 3])
+    if d[fwd] <= 1e-6:
+        return -math.inf
+    sl = float(d[up] / d[fwd])
+    return -sl if up == 1 else sl  # optical frames: y points down
+
+
+def _in_view(p: FloatArray, sensor_pose: FloatArray | None, hfov_deg: float, bottom_slope: float | None = None) -> bool:
+    """``p`` lies inside the horizontal field of view (4° margin) and, when ``bottom_slope`` is
+    known, 3° above the image's lower border (close up, the border cuts the treads short)."""
     if sensor_pose is None:
         return True
+    if bottom_slope is not None and _slope(p, sensor_pose) < bottom_slope + 0.05:
+        return False
     fwd = sensor_pose[:3, 0].copy()
     # the camera optical axis may be the sensor x (body convention) or z (optical); use the
     # horizontal direction of whichever is more horizontal
@@ -167,6 +213,7 @@ def fit_profile(
     cfg: PerceptionConfig,
     prior: StairMeasurement | None,
     ground_z: float | None,
+    bottom_slope: float | None = None,
 ) -> StairMeasurement | None:
     z = pts[:, 2]
     sig: dict[str, float] = {}
@@ -238,11 +285,7 @@ def fit_profile(
         for r in risers
         if r.index >= 1 and r.z_lo > z0 + (r.index - 1) * rise - 0.04 and r.z_hi < z0 + r.index * rise + 0.04
     ]
-    best: dict[int, _Riser] = {}
-    for r in risers:
-        if r.index not in best or r.v_hi - r.v_lo > best[r.index].v_hi - best[r.index].v_lo:
-            best[r.index] = r
-    risers = sorted(best.values(), key=lambda r: r.index)
+    risers = _one_per_index(risers, cfg)
     if len(level_of) >= 1:
         a, b, sb = _wlsq(np.array(idx), np.array(zv), np.array(wv))
         if cfg.rise_range_m[0] <= b <= cfg.rise_range_m[1]:
@@ -310,6 +353,7 @@ def fit_profile(
         cfg,
         prior,
         sig,
+        bottom_slope,
     )
 
 

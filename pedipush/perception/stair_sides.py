@@ -43,6 +43,52 @@ def _wall(
     return float(np.median(v[m]))
 
 
+def _extent(vv: FloatArray, bin_m: float = 0.02) -> tuple[float, float]:
+    """Lateral ends of one step's points: the outermost 2 cm bins holding half of the median
+    occupied bin's count, extended by the next bin's fill (a percentile of the points follows
+    the mixed pixels a tread's silhouette throws a few cm past its edge)."""
+    lo, hi = float(np.percentile(vv, 0.5)), float(np.percentile(vv, 99.5))
+    v0 = float(vv.min())
+    h = np.bincount(((vv - v0) / bin_m).astype(np.int64)).astype(float)
+    occ = h[h > 0]
+    if len(occ) < 10:
+        return lo, hi
+    ref = float(np.median(occ))
+    dense = np.flatnonzero(h >= 0.5 * ref)
+    a, b = int(dense[0]), int(dense[-1])
+    e_lo = v0 + a * bin_m - (bin_m * min(h[a - 1] / ref, 1.0) if a > 0 else 0.0)
+    e_hi = v0 + (b + 1) * bin_m + (bin_m * min(h[b + 1] / ref, 1.0) if b + 1 < len(h) else 0.0)
+    return max(lo, e_lo), min(hi, e_hi)
+
+
+def _top_step(
+    pts: FloatArray,
+    x: FloatArray,
+    v: FloatArray,
+    z: FloatArray,
+    h: float,
+    v_range: tuple[float, float],
+    n: int,
+    run: float,
+    sensor_pose: FloatArray | None,
+    cfg: PerceptionConfig,
+) -> int | None:
+    """``n`` when tread ``n`` runs on as a landing: its surface reaches (98th percentile) more
+    than 10 cm plus 2.5 σ of the stereo depth noise past the tread's back edge. Only points
+    3 cm inside its lateral extent count (an open side's face has points at every height)."""
+    m = (np.abs(z - h) < 0.02) & (x > (n - 1) * run + 0.03) & (x < n * run + 2.0)
+    m &= (v > v_range[0] + 0.03) & (v < v_range[1] - 0.03)
+    if m.sum() < 10:
+        return None
+    sig = 0.0
+    if sensor_pose is not None:
+        d = float(np.median(np.linalg.norm(pts[m] - sensor_pose[:3, 3], axis=1)))
+        sig = cfg.depth_noise_coeff * d * d
+    x98 = float(np.percentile(x[m], 98))
+    log.debug("top step %d: tread reaches %.3f, back edge %.3f, sigma %.3f", n, x98, n * run, sig)
+    return n if x98 > n * run + 0.1 + 2.5 * sig else None
+
+
 def measure_sides(
     pts: FloatArray,
     nrm: FloatArray,
@@ -62,15 +108,13 @@ def measure_sides(
     cfg: PerceptionConfig,
     prior: StairMeasurement | None,
     sig: dict[str, float],
-) -> StairMeasurement:
-    """Finish a :class:`StairMeasurement` from the fitted side profile."""
+    bottom_slope: float | None = None,
+) -> StairMeasurement | None:
+    """Finish a :class:`StairMeasurement` from the fitted side profile (None: no step has points)."""
     from pedipush.perception.stair_fit import _in_view
 
     c, s = math.cos(yaw), math.sin(yaw)
     x = u - u0
-    # a wall must rise above the higher of two neighbouring treads (the open side's stepped
-    # profile is not a wall)
-    wall_base = z0 + np.clip(np.floor((x + 0.06) / run_fit) + 1, 0, steps_seen + 6) * rise
     raw: dict[int, tuple[float, float, float, float, float]] = {}
     for i in range(1, steps_seen + 1):
         h = z0 + i * rise
@@ -84,12 +128,23 @@ def measure_sides(
         if m.sum() < 10:
             continue
         xl, xh = (float(x[on_tread].min()), float(x[on_tread].max())) if on_tread.sum() >= 5 else (math.nan, math.nan)
-        raw[i] = (h, float(np.percentile(v[m], 0.5)), float(np.percentile(v[m], 99.5)), xl, xh)
+        raw[i] = (h, *_extent(v[m]), xl, xh)
     if not raw:
         for r in risers:
             raw[r.index] = (z0 + r.index * rise, r.v_lo, r.v_hi, math.nan, math.nan)
+    if not raw:
+        log.debug("stairs: no tread or riser points on the %d fitted step(s)", steps_seen)
+        return None
+    top_step = None
+    if steps_seen in raw:
+        vr = (raw[steps_seen][1], raw[steps_seen][2])
+        top_step = _top_step(pts, x, v, z, z0 + steps_seen * rise, vr, steps_seen, run_fit, sensor_pose, cfg)
+    # a wall must rise above the higher of two neighbouring treads (the open side's stepped
+    # profile is not a wall); walls run on past the seen steps (unseen steps, the landing)
+    n_max = top_step if top_step is not None else steps_seen + 6
+    wall_base = z0 + np.clip(np.floor((x + 0.06) / run_fit) + 1, 0, n_max) * rise
     nv = -nrm[:, 0] * s + nrm[:, 1] * c
-    u_lo, u_hi = u0, u0 + steps_seen * run_fit
+    u_lo, u_hi = u0, u0 + steps_seen * run_fit + 1.0
     sides: dict[int, SideObservation] = {}
     edges: dict[int, dict[int, float]] = {+1: {}, -1: {}}
     for side in (+1, -1):
@@ -98,7 +153,7 @@ def measure_sides(
             ev = hi if side > 0 else lo
             xm = (i - 0.5) * run_fit
             p = np.array([(u0 + xm) * c - ev * s, (u0 + xm) * s + ev * c, h])
-            if _in_view(p, sensor_pose, cfg.camera_hfov_deg):
+            if _in_view(p, sensor_pose, cfg.camera_hfov_deg, bottom_slope):
                 seen_edges[i] = ev
         in_view = bool(seen_edges)
         ref = (
@@ -121,6 +176,7 @@ def measure_sides(
             (wall_v is not None) if in_view else None,
             float(np.median(list(seen_edges.values()))) if in_view else math.nan,
         )
+    log.debug("sides: raw %s edges %s", {i: (round(r[1], 3), round(r[2], 3)) for i, r in raw.items()}, edges)
     both = [i for i in raw if i in edges[+1] and i in edges[-1]]
     if both:
         widths = [edges[+1][i] - edges[-1][i] for i in both]
@@ -143,8 +199,6 @@ def measure_sides(
         lo = edges[-1].get(i, math.nan) if i in edges[-1] else math.nan
         hi = edges[+1].get(i, math.nan) if i in edges[+1] else math.nan
         steps[i] = (h, lo - vc, hi - vc, xl, xh)
-    top = raw.get(steps_seen)
-    top_step = steps_seen if top is not None and top[4] > steps_seen * run_fit + 0.1 else None
     origin = np.array([u0 * c - vc * s, u0 * s + vc * c, z0])
     sig.setdefault("rise", 0.01)
     sig.setdefault("run", 0.02)

@@ -137,6 +137,7 @@ def detect_staircase(
     cfg: PerceptionConfig,
     prior: StairMeasurement | None = None,
     ground_z: float | None = None,
+    bottom_slope: float | None = None,
 ) -> StairMeasurement | None:
     """Fit one straight staircase to a downsampled cloud ``pts`` with normals ``nrm``.
 
@@ -161,4 +162,4 @@ def detect_staircase(
         yaw = sharpest_yaw(v, yaw, math.radians(0.5), math.radians(0.1))
     from pedipush.perception.stair_fit import fit_profile  # local: keeps this module small
 
-    return fit_profile(pts, nrm, horiz_m, vert_m, yaw, sensor_pose, cfg, prior, ground_z)
+    return fit_profile(pts, nrm, horiz_m, vert_m, yaw, sensor_pose, cfg, prior, ground_z, bottom_slope)

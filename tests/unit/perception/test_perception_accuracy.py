@@ -52,10 +52,10 @@ def _check(s: dict[str, float], center_p95_cm: float = 6.0) -> None:
     assert s["center_med_cm"] <= 3.0
     assert s["center_p95_cm"] <= center_p95_cm
     assert s["edge_n"] > 0 and s["edge_p95_cm"] <= 3.0
-    assert s["edge_within3"] >= 0.97  # measured: one side whose wall was missed ends 12 cm off
-    assert s["recall"] >= 0.95  # measured 96.7 % (target 98 %)
-    assert s["false_frames"] <= 0.07  # measured 5 % (target 2 %)
-    assert s["block_n"] == 0 or s["block_min_cm"] > -3.0  # measured -2.4 cm (boxes from partial views)
+    assert s["edge_max_cm"] <= 3.0  # every primitive end within 3 cm of the true edge / wall
+    assert s["recall"] >= 0.98
+    assert s["false_frames"] <= 0.02
+    assert s["block_n"] == 0 or s["block_min_cm"] > -3.0  # target > 0; measured -1.4 cm (partial views)
 
 
 def test_accuracy_12_layouts() -> None:
