@@ -133,20 +133,23 @@ def run_sim(
         progress=progress,
         on_plan=matcher,
     )
-    session = PushSession(cfg, backend, scene.camera, opts)
+    _preload_recorder()
     try:
+        session = PushSession(cfg, backend, scene.camera, opts)
         if status is not None:
             status.start()
-        result = session.run()
+        try:
+            result = session.run()
+        finally:
+            if status is not None:
+                status.stop()
+        objects = trial_objects(
+            result, truth, matcher.ids, Tolerances(cfg.eval.edge_tolerance_m, cfg.eval.tracking_tolerance_m)
+        )
+        summary = trial_summary(scene.name, result, objects)
+        session.close(summary)
     finally:
-        if status is not None:
-            status.stop()
-    objects = trial_objects(
-        result, truth, matcher.ids, Tolerances(cfg.eval.edge_tolerance_m, cfg.eval.tracking_tolerance_m)
-    )
-    summary = trial_summary(scene.name, result, objects)
-    session.close(summary)
-    backend.close()
+        backend.close()  # stops a realtime physics thread even when the run raised
     return summary
 
 
@@ -188,27 +191,45 @@ def register(app: typer.Typer, bench_app: typer.Typer) -> None:
     @guarded
     def run(
         robot: Annotated[RobotChoice, typer.Option("--robot", help="Backend to run on.")] = RobotChoice.sim,
-        scene: Annotated[Path | None, typer.Option("--scene", help="Sim scene (sim robot only).")] = None,
+        scene: Annotated[
+            Path | None,
+            typer.Option("--scene", help="Sim scene; with --robot spot: the scene a fake Spot serves."),
+        ] = None,
         hostname: Annotated[str | None, typer.Option(help="Spot hostname or IP.")] = None,
         port: Annotated[int | None, typer.Option(help="Spot API port (a fake Spot's port).")] = None,
+        ca_cert: Annotated[Path | None, typer.Option("--ca-cert", help="Robot CA certificate (PEM).")] = None,
         out: Annotated[Path | None, typer.Option("--out")] = None,
         plan: Annotated[str | None, typer.Option("--plan")] = None,
+        no_rerun: Annotated[bool, typer.Option("--no-rerun", help="Skip the .rrd recording.")] = False,
         config: ConfigOpt = None,
         set_: SetOpt = None,
         json_out: JsonOpt = False,
     ) -> None:
         """Run the same runtime on a robot backend (sim, spot or the in-memory fake)."""
         if robot is RobotChoice.sim:
-            summary = run_sim(scene, config, list(set_ or []), out, plan, show_progress=not json_out)
+            summary = run_sim(scene, config, list(set_ or []), out, plan, show_progress=not json_out,
+                              rerun=not no_rerun)
             print_json(summary) if json_out else _print_table(summary)
             if not summary["success"]:
                 raise typer.Exit(EXIT_FAILED)
             return
-        summary = run_hardware(robot, hostname, port, config, list(set_ or []), out, plan, json_out)
+        sets = list(set_ or []) + ([f"spot.ca_cert={ca_cert}"] if ca_cert else [])
+        summary = run_hardware(robot, hostname, port, config, sets, out, plan, json_out, scene=scene,
+                               rerun=not no_rerun)
         if json_out:
             print_json(summary)
         if summary.get("failure"):
             raise typer.Exit(EXIT_FAILED)
+
+
+def _preload_recorder() -> None:
+    """Import the recorder's plotting stack now: a first import mid-run (the plan snapshot) holds
+    the interpreter for about a second, which starves a real robot's 333 Hz streams."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.patches
+    import matplotlib.pyplot
 
 
 def run_hardware(
@@ -220,14 +241,27 @@ def run_hardware(
     out: Path | None,
     plan: str | None,
     quiet: bool,
+    scene: Path | None = None,
+    rerun: bool = True,
 ) -> dict[str, Any]:
-    """The runtime on the Spot driver or the fake backend (no ground truth: the world model is reported)."""
+    """The runtime on the Spot driver or the fake backend (no ground truth: the world model is reported).
+
+    With ``--robot spot --scene S`` the robot is a fake Spot serving S: depth comes from its
+    front ZED-equivalent image source and the scene's camera model is used for visibility.
+    """
     from hal.registry import open_backend
-    from pedipush.config import load_config
+    from pedipush.config import load_config, load_scene
     from pedipush.runtime.session import PushSession, RunOptions
     from pedipush.scene import CameraSpec
 
-    sets = [f"backend={robot.value}", *sets]
+    scene_camera = None
+    head = [f"backend={robot.value}"]
+    if robot is RobotChoice.spot and scene is not None:
+        from sim_backend.fake_spot.zed_source import ZED_SOURCE
+
+        scene_camera = load_scene(scene).camera
+        head += ["spot.camera=body", f"spot.depth_sources=[{ZED_SOURCE}]"]  # --set may override
+    sets = [*head, *sets]
     if hostname:
         sets.append(f"spot.hostname={hostname}")
     if port:
@@ -237,14 +271,33 @@ def run_hardware(
     cfg = load_config(configs or [], sets)
     if robot is RobotChoice.spot and not cfg.spot.hostname:
         raise fail("--hostname is required for --robot spot")
+    if robot is RobotChoice.spot:
+        from drivers.spot.backend import camera_spec
+
+        spec = camera_spec(cfg, scene_camera)
+    else:
+        spec = CameraSpec()
     backend = open_backend(robot.value, cfg)
     out_dir = out or _default_out(robot.value)
-    session = PushSession(
-        cfg, backend, CameraSpec(), RunOptions(out_dir=out_dir, plan=plan, timeout_s=cfg.eval.trial_timeout_s)
-    )
+    status = None if quiet else console.status("starting", spinner="dots")
+
+    def progress(line: str) -> None:
+        if status is not None:
+            status.update(f"[bold]{robot.value}[/] t={backend.clock.now_s():6.1f} s  {line}")
+
+    opts = RunOptions(out_dir=out_dir, plan=plan, timeout_s=cfg.eval.trial_timeout_s, progress=progress,
+                      rerun=rerun)
+    _preload_recorder()
     try:
+        session = PushSession(cfg, backend, spec, opts)
+        if status is not None:
+            status.start()
         result = session.run()
     finally:
+        if status is not None:
+            status.stop()
+        report = getattr(backend.robot, "stream_report", None)
+        stream = report(all_activations=True) if report is not None else {}
         backend.close()
     summary = {
         "robot": robot.value,
@@ -265,6 +318,9 @@ def run_hardware(
             {
                 "id": o.id,
                 "center": o.box.center.tolist(),
+                "predicted_center": None if o.predicted_box is None else o.predicted_box.center.tolist(),
+                "initial_center": None if o.id not in result.initial_ids
+                else result.initial_ids[o.id].center.tolist(),  # when the plan was made
                 "movability": o.movability.value,
                 "status": o.status.value,
             }
@@ -273,6 +329,7 @@ def run_hardware(
         "sim_time_s": round(result.sim_time_s, 3),
         "wall_time_s": round(result.wall_time_s, 3),
         "rates": result.rates,
+        "joint_stream": stream,
     }
     session.close(summary)
     if not quiet:

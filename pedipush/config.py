@@ -128,6 +128,8 @@ class SpotConfig(Strict):
     # ZED mount on the body: x y z (m) roll pitch yaw (rad), pitch > 0 looks down
     zed_mount: tuple[float, float, float, float, float, float] = (0.35, 0.0, 0.10, 0.0, 0.35, 0.0)
     state_stale_s: Annotated[float, Field(gt=0, le=1.0)] = 0.1  # robot state older than this is stale
+    depth_sources: tuple[str, ...] = ("frontleft_depth", "frontright_depth")  # camera=body: image sources
+    joint_end_time_s: Annotated[float, Field(ge=0.01, le=0.5)] = 0.05  # joint command end_time − now
 
 
 class EvalSettings(Strict):

@@ -13,6 +13,7 @@ from hal.clock import WallClock
 from hal.errors import BackendError
 from hal.protocols import DepthCamera
 from hal.registry import Backend
+from pedipush.scene import CameraSpec
 
 log = logging.getLogger(__name__)
 
@@ -39,7 +40,8 @@ def open_spot_backend(config: Any) -> Backend:
     clock = WallClock()
     lo, hi = _limits(config.robot)
     robot = SpotRobot(session, clock, lo, hi, watchdog_s=config.robot.watchdog_s,
-                      stale_s=spot.state_stale_s, stairs_mode=spot.stairs_mode)
+                      stale_s=spot.state_stale_s, stairs_mode=spot.stairs_mode,
+                      end_time_s=spot.joint_end_time_s)
     robot.connect()
     camera: DepthCamera | None = None
     try:
@@ -50,7 +52,7 @@ def open_spot_backend(config: Any) -> Backend:
 
             camera = SpotDepthCamera(
                 lambda: session.robot.ensure_client(ImageClient.default_service_name),
-                robot.robot_to_clock, clock.now_s)
+                robot.robot_to_clock, clock.now_s, sources=tuple(spot.depth_sources))
         else:
             from drivers.zed.camera import ZedCamera
 
@@ -64,3 +66,16 @@ def open_spot_backend(config: Any) -> Backend:
     backend = Backend("spot", robot, camera, clock, handle=robot)
     backend._closers.extend([robot.disconnect, camera.disconnect])
     return backend
+
+
+def camera_spec(config: Any, scene_camera: CameraSpec | None = None) -> CameraSpec:
+    """The depth camera's model for visibility: the served scene's camera when a fake Spot serves
+    a scene, the ZED at its configured mount, or Spot's front body cameras (approximate: one
+    424×240 90° frustum at the pair's mean mount, pitched 35° down)."""
+    spot = config.spot
+    if scene_camera is not None:
+        return scene_camera
+    if spot.camera == "zed" or "zed_depth" in spot.depth_sources:
+        return CameraSpec(mount=spot.zed_mount)
+    return CameraSpec(resolution=(424, 240), hfov_deg=90.0,
+                      mount=(0.42, 0.0, 0.0, 0.0, float(np.radians(35.0)), 0.0))

@@ -15,6 +15,10 @@ from hal.types import PointCloudFrame
 log = logging.getLogger(__name__)
 
 BODY_DEPTH_SOURCES = ("frontleft_depth", "frontright_depth")
+#: image optical axes (x right, y down, z ahead) → hal's sensor axes (x ahead, y left, z up), the
+#: convention of PointCloudFrame.sensor_pose that the tracker's camera model uses
+OPTICAL_T_SENSOR = np.array([[0.0, -1.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [1.0, 0.0, 0.0, 0.0],
+                             [0.0, 0.0, 0.0, 1.0]])
 
 
 def response_to_odom_points(resp: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -64,7 +68,7 @@ class SpotDepthCamera(ContextLifecycle):
             pts, m = response_to_odom_points(resp)
             clouds.append(pts)
             if len(clouds) == 1:
-                pose = m
+                pose = m @ OPTICAL_T_SENSOR
             t = resp.shot.acquisition_time
             stamp = min(stamp, self._to_clock(t.seconds + t.nanos * 1e-9))
         if not clouds or self._now() - stamp > max_age_s:

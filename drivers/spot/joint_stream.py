@@ -30,6 +30,9 @@ class StreamStats:
     gains_sent: int = 0
     acked: int = 0
     superseded: int = 0  # applied but replaced before the 333 Hz state stream reported them
+    repeats: int = 0  # the latest command re-sent with a fresh end_time (no new one in a period)
+    max_gap_s: float = 0.0  # longest time between two messages on the stream (client stalls)
+    gaps_over_end_time: int = 0  # gaps longer than end_time: the robot's command could expire
     latencies_s: list[float] | None = None
     end_status: str = ""
 
@@ -52,8 +55,8 @@ class JointStreamer:
     def __init__(self, session: SpotSession, streaming_client: Any,
                  state_age_s: Callable[[], float], on_fault: Callable[[str, str], None],
                  watchdog_s: float = 0.25, stale_s: float = 0.1, end_time_s: float = 0.05,
-                 velocity_limit: float = 8.0, queue_size: int = 4, ack_timeout_s: float = 0.25
-                 ) -> None:
+                 velocity_limit: float = 8.0, queue_size: int = 4, ack_timeout_s: float = 0.25,
+                 stream_rate_hz: float = 333.0) -> None:
         self.session = session
         self._client = streaming_client
         self._state_age = state_age_s
@@ -61,6 +64,15 @@ class JointStreamer:
         self.watchdog_s, self.stale_s, self.end_time_s = watchdog_s, stale_s, end_time_s
         self.velocity_limit = velocity_limit
         self.ack_timeout_s = ack_timeout_s
+        #: when the runtime (e.g. a 50 Hz policy) has no new command for this long, the latest one
+        #: is re-sent with a fresh end_time (a zero-order hold, bounded by the watchdog), so a
+        #: client stall up to ~4/5 of end_time does not let it expire on the robot
+        self.repeat_s = max(1.0 / stream_rate_hz, end_time_s / 5.0)
+        #: ... but only while the latest command is younger than this (jitter, not silence: a
+        #: silent runtime lets the robot's command expire and the watchdog trip, as before)
+        self.hold_s = min(watchdog_s, 2.0 * end_time_s)
+        self._last_yield_s: float | None = None
+        self._last_overrun_gap_s = 0.0  # the last send gap longer than end_time (0: none)
         self.last_ack_s = time.monotonic()
         self._q: queue.Queue[tuple[JointCommand, int, float]] = queue.Queue(maxsize=queue_size)
         self._stop = threading.Event()
@@ -164,11 +176,15 @@ class JointStreamer:
         return req
 
     def _requests(self) -> Iterator[Any]:
+        last: tuple[JointCommand, int] | None = None
         while not self._stop.is_set():
             try:
-                cmd, key, _ = self._q.get(timeout=0.02)
+                cmd, key, _ = self._q.get(timeout=self.repeat_s)
+                fresh = True
             except queue.Empty:
-                continue
+                if last is None or time.monotonic() - self.last_cmd_s > self.hold_s:
+                    continue
+                (cmd, key), fresh = last, False  # hold the latest command
             if not self.session.time_sync_ok():
                 # Never send a command whose end_time cannot be converted; the robot's last command
                 # expires within end_time_s and it holds by itself. The run ends with "timesync".
@@ -179,6 +195,21 @@ class JointStreamer:
                 req = self._request(cmd, key)
             except BackendError:
                 self.stats.skipped_no_timesync += 1
+                continue
+            last = (cmd, key)
+            now = time.monotonic()
+            if self._last_yield_s is not None:
+                gap = now - self._last_yield_s
+                self.stats.max_gap_s = max(self.stats.max_gap_s, gap)
+                if gap > self.end_time_s:
+                    self.stats.gaps_over_end_time += 1
+                    self._last_overrun_gap_s = gap
+                    log.warning("joint stream: %.0f ms between messages (end_time %.0f ms)",
+                                gap * 1e3, self.end_time_s * 1e3)
+            self._last_yield_s = now
+            if not fresh:
+                self.stats.repeats += 1
+                yield req
                 continue
             with self._lock:
                 self._sent_at[key] = time.monotonic()
@@ -200,7 +231,12 @@ class JointStreamer:
         status = robot_command_pb2.JointControlStreamResponse.Status.Name(resp.status)
         self.stats.end_status = status
         if status != "STATUS_OK" or not self._stop.is_set():
-            self._fault("stream", f"joint stream ended: {status} {resp.message}".strip())
+            why = ""
+            if self._last_overrun_gap_s > 0:  # most likely the robot let an expired command lapse
+                why = (f" (this client stalled {self._last_overrun_gap_s * 1e3:.0f} ms between "
+                       f"commands, longer than end_time {self.end_time_s * 1e3:.0f} ms: the "
+                       "robot's last command expired)")
+            self._fault("stream", f"joint stream ended: {status} {resp.message}".strip() + why)
 
     def _watch(self) -> None:
         while not self._stop.wait(0.005):

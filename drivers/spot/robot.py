@@ -26,8 +26,9 @@ class SpotRobot(ContextLifecycle):
 
     def __init__(self, session: SpotSession, clock: WallClock, q_lower: np.ndarray,
                  q_upper: np.ndarray, watchdog_s: float = 0.25, stale_s: float = 0.1,
-                 stairs_mode: bool = True) -> None:
+                 stairs_mode: bool = True, end_time_s: float = 0.05) -> None:
         self.session = session
+        self.end_time_s = end_time_s
         self.clock = clock
         self.q_lower, self.q_upper = q_lower, q_upper
         self.watchdog_s, self.stale_s, self.stairs_mode = watchdog_s, stale_s, stairs_mode
@@ -37,6 +38,7 @@ class SpotRobot(ContextLifecycle):
         self.safe_stop_at_s: float | None = None  # monotonic time of the last safe stop command
         self._stop_lock = threading.Lock()
         self._diagnosed = threading.Event()
+        self._streamers: list[JointStreamer] = []  # every activation of this connection
 
     # ------------------------------------------------------------------ time
     def robot_to_clock(self, robot_s: float) -> float:
@@ -106,8 +108,13 @@ class SpotRobot(ContextLifecycle):
         self.session.flags.raise_if_tripped()
         client = self.session.robot.ensure_client(RobotCommandStreamingClient.default_service_name)
         self._diagnosed.clear()
+        if self.streamer is not None and self.streamer.active:
+            self.streamer.stop()
         self.streamer = JointStreamer(self.session, client, state.age_s, self._on_stream_fault,
-                                      watchdog_s=self.watchdog_s, stale_s=self.stale_s)
+                                      watchdog_s=self.watchdog_s, stale_s=self.stale_s,
+                                      end_time_s=self.end_time_s,
+                                      ack_timeout_s=max(0.25, self.watchdog_s))
+        self._streamers.append(self.streamer)
         self.streamer.activate()
 
     def exit_joint_control(self) -> None:
@@ -165,14 +172,20 @@ class SpotRobot(ContextLifecycle):
             self._command_stop()
 
     # ------------------------------------------------------------------ reporting
-    def stream_report(self) -> dict[str, Any]:
-        s = self.streamer
-        if s is None:
+    def stream_report(self, all_activations: bool = False) -> dict[str, Any]:
+        """Joint-stream figures of the current activation (or summed over every activation of
+        this connection: a run enters joint control once per push)."""
+        streams = self._streamers if all_activations else [self.streamer] if self.streamer else []
+        if not streams:
             return {}
-        return {"queued": s.stats.queued, "sent": s.stats.sent, "acked": s.stats.acked,
-                "superseded": s.stats.superseded,
-                "not_acknowledged": max(0, s.stats.sent - s.stats.acked - s.stats.superseded),
-                "dropped_queue_full": s.stats.dropped_queue_full,
-                "skipped_no_timesync": s.stats.skipped_no_timesync,
-                "gains_sent": s.stats.gains_sent, "end_status": s.stats.end_status,
-                **s.latency_summary()}
+        tot = {k: sum(getattr(x.stats, k) for x in streams)
+               for k in ("queued", "sent", "acked", "superseded", "repeats", "gaps_over_end_time",
+                         "dropped_queue_full", "skipped_no_timesync", "gains_sent")}
+        lat = np.asarray([v for x in streams for v in (x.stats.latencies_s or [])] or [0.0]) * 1e3
+        return {**tot, "activations": len(streams),
+                "max_gap_ms": round(max(x.stats.max_gap_s for x in streams) * 1e3, 2),
+                "not_acknowledged": max(0, tot["sent"] - tot["acked"] - tot["superseded"]),
+                "end_status": streams[-1].stats.end_status,
+                "n": float(sum(len(x.stats.latencies_s or []) for x in streams)),
+                "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
+                "max_ms": float(lat.max())}

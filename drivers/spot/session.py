@@ -262,16 +262,20 @@ class SpotSession:
 
     def lease_lost(self) -> str:
         """Non-empty reason when the robot's active body lease is no longer ours."""
-        from bosdyn.client.lease import Lease, LeaseClient
+        from bosdyn.client.lease import Lease, LeaseClient, LeaseNotOwnedByWallet
 
         try:
             client = self.robot.ensure_client(LeaseClient.default_service_name)
-            ours = client.lease_wallet.get_lease("body")
-            for res in client.list_leases(timeout=1.0):
-                if res.resource == "body" and res.HasField("lease"):
-                    if ours.compare(Lease(res.lease)) in (Lease.CompareResult.OLDER,
-                                                          Lease.CompareResult.DIFFERENT_EPOCHS):
-                        return f"lease revoked (now held by {res.lease_owner.client_name or '?'})"
+            body = [r for r in client.list_leases(timeout=1.0)
+                    if r.resource == "body" and r.HasField("lease")]
+            owner = (body[0].lease_owner.client_name if body else "") or "?"
+            try:
+                ours = client.lease_wallet.get_lease("body")
+            except LeaseNotOwnedByWallet:  # the keep-alive already dropped it
+                return f"lease revoked (now held by {owner})"
+            if body and ours.compare(Lease(body[0].lease)) in (Lease.CompareResult.OLDER,
+                                                                Lease.CompareResult.DIFFERENT_EPOCHS):
+                return f"lease revoked (now held by {owner})"
         except sdk_errors() as e:
             return f"lease lost ({type(e).__name__})"
         return ""

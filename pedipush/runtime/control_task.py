@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from hal.errors import StaleDataError
+from hal.errors import CommandRejectedError, StaleDataError
 from hal.protocols import Robot
 from hal.types import RobotState, WalkState, WalkStatus, quat_yaw, tilt_deg
 from pedipush.control.contact import ResidualContactEstimator
@@ -109,7 +109,16 @@ class ControlTask:
         if not policy_tick:
             return
         obs = self.builder.build(state, req.foot_target if leg else None, leg)
-        self.robot.send_joint_command(self.policy.act(obs))
+        try:
+            self.robot.send_joint_command(self.policy.act(obs))
+        except CommandRejectedError as e:
+            if e.status != "INACTIVE":
+                raise
+            # the robot left joint control under us (a safe stop from another thread, e.g. the
+            # executor aborting the run): it stands; joint control is re-entered on the next tick
+            log.warning("control: robot no longer in joint control (%s); re-entering", e)
+            self.in_joint_control = False
+            return
         self.commands_sent += 1
         foot = None
         if leg is not None:

@@ -167,6 +167,7 @@ class RobotCommandStreaming(Base, robot_command_service_pb2_grpc.RobotCommandStr
         core.stats.streams += 1
         gains: tuple[np.ndarray, np.ndarray] | None = None
         last_request = robot_command_pb2.JointControlStreamRequest()
+        prev_local: float | None = None
         core.event("joint stream opened")
         for req in request_iterator:
             last_request = req
@@ -177,6 +178,9 @@ class RobotCommandStreaming(Base, robot_command_service_pb2_grpc.RobotCommandStr
                 time.sleep(core.faults.joint_stream_delay_s)
             now_local, now_robot = time.monotonic(), core.robot_now_s()
             with core.lock:
+                if prev_local is not None:
+                    core.stats.max_receive_gap_s = max(core.stats.max_receive_gap_s, now_local - prev_local)
+                prev_local = now_local
                 core.stats.messages += 1
                 core.stats.receive_times_local_s.append(now_local)
                 if core.faults.time_sync_broken:

@@ -42,6 +42,7 @@ class JointStreamStats:
     streams: int = 0
     last_key: int = 0
     last_received_robot_s: float = 0.0
+    max_receive_gap_s: float = 0.0  # longest time between two joint messages of one stream
     receive_times_local_s: list[float] = field(default_factory=list, repr=False)
 
 
@@ -89,6 +90,8 @@ class FakeSpotCore:
         self.state_robot_s = self.robot_now_s()
         self._t0 = time.monotonic()
         self._clock0 = plant.clock.now_s()
+        #: the realtime sim steps itself on its physics thread (RealtimeSimClock.running)
+        self._self_clocked = bool(getattr(plant.clock, "running", False))
         self._stop = threading.Event()
         self._period = 1.0 / plant_rate_hz
         self._thread = threading.Thread(target=self._plant_loop, name="fake-spot-plant", daemon=True)
@@ -245,7 +248,8 @@ class FakeSpotCore:
         """One plant tick: follow wall time, apply the joint target, refresh state and walks."""
         with self.lock:
             self._check_estop()
-            self.plant.clock.sleep_until(self._clock0 + (time.monotonic() - self._t0))
+            if not self._self_clocked:  # a lockstep plant follows wall time from here
+                self.plant.clock.sleep_until(self._clock0 + (time.monotonic() - self._t0))
             robot = self.plant.robot
             if self.joint_active and self.joint_target is not None:
                 if self.robot_now_s() > self.joint_end_robot_s:

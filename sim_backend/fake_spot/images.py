@@ -13,6 +13,7 @@ from scipy.spatial.transform import Rotation
 from sim_backend.fake_spot.core import FakeSpotCore
 from sim_backend.fake_spot.services import Base
 from sim_backend.fake_spot.wire import add_frame, matrix_to_se3, se3, ts
+from sim_backend.fake_spot.zed_source import ZED_SOURCE, ZedDepthSource
 
 log = logging.getLogger(__name__)
 
@@ -115,14 +116,17 @@ def image_source(name: str) -> image_pb2.ImageSource:
 
 
 class ImageSvc(Base, image_service_pb2_grpc.ImageServiceServicer):
-    def __init__(self, core: FakeSpotCore, cast: RayCaster) -> None:
+    def __init__(self, core: FakeSpotCore, cast: RayCaster, zed: ZedDepthSource | None = None) -> None:
         super().__init__(core)
         self.cast = cast
+        self.zed = zed  # the front ZED-equivalent source when the plant is the sim
 
     def ListImageSources(self, request: Any, context: Any) -> Any:
         t = self.core.robot_now_s()
         resp = image_pb2.ListImageSourcesResponse()
         resp.image_sources.extend(image_source(n) for n in DEPTH_SOURCES)
+        if self.zed is not None:
+            resp.image_sources.append(self.zed.source())
         return self.reply(resp, request, t)
 
     def GetImage(self, request: Any, context: Any) -> Any:
@@ -135,9 +139,14 @@ class ImageSvc(Base, image_service_pb2_grpc.ImageServiceServicer):
             odom_T_body = core.state.body.matrix()
             body = core.state.body
             stamp = core.state_robot_s
+            state_stamp_s = core.state.stamp_s
         for req in request.image_requests:
             ir = resp.image_responses.add()
             name = req.image_source_name
+            if self.zed is not None and name == ZED_SOURCE:  # rendered outside the core lock
+                if not self.zed.fill(ir, state_stamp_s, stamp, body):
+                    ir.status = image_pb2.ImageResponse.STATUS_IMAGE_DATA_ERROR
+                continue
             if name not in DEPTH_SOURCES:
                 ir.status = image_pb2.ImageResponse.STATUS_UNKNOWN_CAMERA
                 continue

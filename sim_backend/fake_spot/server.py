@@ -27,6 +27,7 @@ from hal.registry import Backend
 from sim_backend.fake_spot import command, estop, images, services
 from sim_backend.fake_spot.certs import generate_tls
 from sim_backend.fake_spot.core import DEFAULT_SKEW_S, FakeSpotCore
+from sim_backend.fake_spot.zed_source import ZedDepthSource
 
 log = logging.getLogger(__name__)
 
@@ -47,6 +48,9 @@ class FakeSpotServer:
                  port: int = 0, skew_s: float = DEFAULT_SKEW_S, cast: images.RayCaster | None = None,
                  cert_dir: Path | None = None, state_rate_hz: float = 333.0) -> None:
         self.core = FakeSpotCore(plant, skew_s=skew_s)
+        from sim_backend.fake_spot.truth import object_truth
+
+        self._initial_truth = {o["index"]: o["final_true_center"] for o in object_truth(plant)}
         self._tls = generate_tls()
         self._cert_dir = cert_dir
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
@@ -73,7 +77,7 @@ class FakeSpotServer:
         robot_command_service_pb2_grpc.add_RobotCommandStreamingServiceServicer_to_server(
             command.RobotCommandStreaming(c), s)
         image_service_pb2_grpc.add_ImageServiceServicer_to_server(
-            images.ImageSvc(c, cast or default_caster(plant)), s)
+            images.ImageSvc(c, cast or default_caster(plant), zed_source(plant)), s)
 
     def start(self) -> FakeSpotAddress:
         creds = grpc.ssl_server_credentials([(self._tls.key_pem, self._tls.cert_pem)])
@@ -100,12 +104,29 @@ class FakeSpotServer:
             self._tmp.cleanup()
             self._tmp = None
 
+    def object_truth(self) -> list[dict[str, object]]:
+        """Test/report hook: the sim's true object poses and physical outcome (see truth.py)."""
+        from sim_backend.fake_spot.truth import object_truth
+
+        objects = object_truth(self.core.plant)
+        for o in objects:
+            o["initial_true_center"] = self._initial_truth.get(o["index"])
+        return objects
+
     def __enter__(self) -> FakeSpotServer:
         self.start()
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
+
+
+def zed_source(plant: Backend) -> ZedDepthSource | None:
+    """The front ZED-equivalent depth source when the plant is the sim (its SimZedCamera)."""
+    cam = plant.camera
+    if plant.name == "sim" and cam is not None and hasattr(cam, "capture_snapshot"):
+        return ZedDepthSource(cam)
+    return None
 
 
 def default_caster(plant: Backend) -> images.RayCaster:
@@ -122,14 +143,16 @@ def default_caster(plant: Backend) -> images.RayCaster:
     return images.ground_plane_caster()
 
 
-def open_plant(scene: Path | None = None) -> Backend:
-    """The backend the fake drives: the MuJoCo sim when it is available, else hal's fake robot."""
+def open_plant(scene: Path | None = None, realtime: bool = True,
+               overrides: list[str] | None = None) -> Backend:
+    """The backend the fake drives: the MuJoCo sim of ``scene`` (by default on its own realtime
+    physics thread, as a robot runs), else hal's scripted fake robot."""
     if scene is not None:
         from pedipush.config import load_config
         from sim_backend.backend import open_sim_backend
 
-        cfg = load_config(overrides=[f"sim.scene={scene}"])
-        return open_sim_backend(cfg)
+        sets = [f"sim.scene={scene}", *(["sim.realtime=true"] if realtime else []), *(overrides or [])]
+        return open_sim_backend(load_config(overrides=sets))
     from hal.fake import open_fake_backend
 
     return open_fake_backend()

@@ -19,3 +19,101 @@ def make_robot(server: object, **kw: object) -> object:
     lo = np.array([-0.785, -0.899, -2.793] * 4)
     hi = np.array([0.785, 2.295, -0.255] * 4)
     return SpotRobot(session, WallClock(), lo, hi)
+
+
+class FakeSpotProcess:
+    """A fake Spot serving a sim scene in a subprocess (its own GIL), driven over stdin."""
+
+    def __init__(self, scene: object, log_path: object = None) -> None:
+        import json
+        import os
+        import subprocess
+        import sys
+        from pathlib import Path
+
+        from sim_backend.fake_spot.server import DEFAULT_USERNAME
+
+        root = Path(__file__).resolve().parents[2]
+        env = {**os.environ, "BOSDYN_CLIENT_USERNAME": DEFAULT_USERNAME,
+               "BOSDYN_CLIENT_PASSWORD": TEST_PASSWORD, "PYTHONPATH": str(root)}
+        cmd = [sys.executable, "-m", "sim_backend.fake_spot.control_server", "--scene", str(scene)]
+        if log_path is not None:
+            cmd += ["--log", str(log_path)]
+        self._json = json
+        self.proc = subprocess.Popen(cmd, cwd=root, env=env, stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, text=True, bufsize=1)
+        first = self.proc.stdout.readline()  # type: ignore[union-attr]
+        if not first:
+            self.proc.wait(timeout=10)
+            raise RuntimeError(f"fake Spot process exited ({self.proc.returncode}) before serving")
+        addr = json.loads(first)
+        self.host, self.port, self.ca = addr["host"], int(addr["port"]), addr["ca"]
+
+    def ask(self, command: str) -> dict:
+        self.proc.stdin.write(command + "\n")  # type: ignore[union-attr]
+        self.proc.stdin.flush()  # type: ignore[union-attr]
+        return self._json.loads(self.proc.stdout.readline())  # type: ignore[union-attr]
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            try:
+                self.ask("quit")
+                self.proc.wait(timeout=15)
+            except (OSError, ValueError):
+                pass
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(timeout=5)
+
+
+#: Timing margins for the end-to-end runs on a shared 2-core CI box: the runtime, the fake and the
+#: other jobs compete for the CPU, and client stalls of 100–310 ms were measured there
+#: (joint_stream.max_gap_ms; one of 312 ms). The defaults (50 ms end_time, 100 ms stale state,
+#: 250 ms watchdog) are what a dedicated robot client uses; every safety path is the same, only later.
+SHARED_BOX_SETS = ["spot.joint_end_time_s=0.5", "spot.state_stale_s=0.6", "robot.watchdog_s=0.75"]
+
+
+def run_outcomes(summary: dict, truth: list[dict], tracking_tol_m: float = 0.10,
+                 match_m: float = 0.25) -> list[dict]:
+    """Per true object, the dry run's outcome rule (pedipush.eval.outcome.object_outcome) applied
+    to a ``pedipush run --robot spot --json`` summary and the fake's ground truth."""
+    import numpy as np
+
+    def world(odom_T_world: np.ndarray, p: list[float]) -> np.ndarray:
+        w_T_o = np.linalg.inv(odom_T_world)
+        return w_T_o[:3, :3] @ np.asarray(p) + w_T_o[:3, 3]
+
+    pairs = []
+    for t in truth:
+        o_T_w = np.asarray(t["odom_T_world"])
+        for o in summary["objects"]:
+            if o["initial_center"] is not None and t["initial_true_center"] is not None:
+                d = float(np.linalg.norm(world(o_T_w, o["initial_center"])[:2]
+                                         - np.asarray(t["initial_true_center"])[:2]))
+                if d <= match_m:
+                    pairs.append((d, t["index"], o["id"]))
+    ids: dict[int, int] = {}
+    for _, idx, oid in sorted(pairs):
+        if idx not in ids and oid not in ids.values():
+            ids[idx] = oid
+    by_id = {o["id"]: o for o in summary["objects"]}
+    out = []
+    for t in truth:
+        o = by_id.get(ids.get(t["index"], -1))
+        row = {"index": t["index"], "kind": t["kind"], "expected": t["expected"],
+               "final_true_center": t["final_true_center"], "tracked_id": None if o is None else o["id"]}
+        if o is None:
+            row.update(outcome="skipped", tracking_error_m=None)
+        else:
+            c = world(np.asarray(t["odom_T_world"]), o["predicted_center"] or o["center"])
+            err = float(np.linalg.norm(c - np.asarray(t["final_true_center"])))
+            identity = err <= tracking_tol_m or (t["off_staircase"] and o["status"] == "off_staircase")
+            if o["movability"] == "static":
+                outcome = "marked_static"
+            elif o["status"] == "lost" or not identity:
+                outcome = "lost"
+            else:
+                outcome = "cleared" if t["cleared"] else "not_cleared"
+            row.update(outcome=outcome, tracking_error_m=round(err, 4))
+        out.append(row)
+    return out

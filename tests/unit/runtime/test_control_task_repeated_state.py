@@ -50,3 +50,32 @@ def test_repeated_state_is_not_fed_to_the_estimator_twice() -> None:
         assert task.repeated_states == 10 and task.commands_sent == 20
     finally:
         backend.close()
+
+
+def test_robot_leaving_joint_control_under_the_task_is_not_a_crash() -> None:
+    """Another thread (the executor aborting the run) safe-stops the robot between two control
+    ticks: the next command is rejected as INACTIVE; the task re-enters joint control."""
+    from hal.errors import CommandRejectedError
+
+    cfg = load_config()
+    backend = open_fake_backend()
+    rigid = RigidBodyModel()
+    est = ResidualContactEstimator(cfg.control.contact, rigid, JointLimits(cfg.robot))
+    req = ControlRequest(mode=ControlMode.STAND)
+    task = ControlTask(backend.robot, make_pedipulator(cfg, rigid), est,
+                       ObservationBuilder(cfg.control.height_scan), rigid, request=lambda: req)
+    try:
+        task.tick(backend.clock.now_s())
+        assert task.in_joint_control
+        backend.robot.safe_stop()  # what the executor's _abort_run does
+        backend.clock.sleep_until(backend.clock.now_s() + 0.02)
+        try:
+            task.tick(backend.clock.now_s())
+        except CommandRejectedError as e:  # only the INACTIVE rejection is absorbed
+            raise AssertionError(f"tick raised {e}") from e
+        assert not task.in_joint_control
+        backend.clock.sleep_until(backend.clock.now_s() + 0.02)
+        task.tick(backend.clock.now_s())
+        assert task.in_joint_control and task.commands_sent == 2
+    finally:
+        backend.close()
