@@ -186,7 +186,8 @@ class SpotSession:
             raise _sdk_error(f"E-Stop/lease setup{hint}", e) from None
 
     def _lease_failed(self, exc: Exception) -> None:
-        self.flags.trip("lease", f"lease lost: {type(exc).__name__}")
+        # the keep-alive is refused once another client (the tablet, --take-lease) holds the body lease
+        self.flags.trip("lease", f"lease revoked: the keep-alive was refused ({type(exc).__name__})")
 
     def power_on_and_stand(self) -> None:
         from bosdyn.client.exceptions import Error as BosdynError
