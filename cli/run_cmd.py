@@ -62,7 +62,6 @@ def _print_table(summary: dict[str, Any]) -> None:
         "prediction err [m]",
         "tracking err [m]",
         "id kept",
-        "reason",
     ):
         table.add_column(col)
     for o in summary["objects"]:
@@ -78,9 +77,11 @@ def _print_table(summary: dict[str, Any]) -> None:
             errs,
             trk,
             "yes" if o["identity_kept"] else "no",
-            o["executor_reason"] or "",
         )
     console.print(table)
+    for o in summary["objects"]:  # reasons below the table: they are sentences, not cells
+        if o["executor_reason"]:
+            console.print(f"  #{o['index']} {o['kind']}: {o['executor_reason']}")
     console.print(
         f"climbed: {summary['climbed']}   sim time {summary['sim_time_s']:.1f} s   "
         f"wall time {summary['wall_time_s']:.1f} s"
