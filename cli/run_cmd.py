@@ -112,6 +112,8 @@ def run_sim(
     from sim_backend.backend import open_sim_backend
     from sim_backend.ground_truth import SimGroundTruth
 
+    if plan is not None:
+        _check_plan(plan)
     if scene_path is not None:
         sets = [f"sim.scene={scene_path}", *sets]
     cfg = load_config(configs or [], sets)
@@ -223,6 +225,16 @@ def register(app: typer.Typer, bench_app: typer.Typer) -> None:
             raise typer.Exit(EXIT_FAILED)
 
 
+def _check_plan(plan: str) -> None:
+    """A malformed --plan is a usage error before anything is built (ids are checked later)."""
+    from pedipush.planning.task_plan import PlanError, parse_plan_spec
+
+    try:
+        parse_plan_spec(plan)
+    except PlanError as e:
+        raise fail(f"--plan: {e}") from None
+
+
 def _preload_recorder() -> None:
     """Import the recorder's plotting stack now: a first import mid-run (the plan snapshot) holds
     the interpreter for about a second, which starves a real robot's 333 Hz streams."""
@@ -256,6 +268,8 @@ def run_hardware(
     from pedipush.scene import CameraSpec
 
     scene_camera = None
+    if plan is not None:
+        _check_plan(plan)
     head = [f"backend={robot.value}"]
     if robot is RobotChoice.spot and scene is not None:
         from sim_backend.fake_spot.zed_source import ZED_SOURCE

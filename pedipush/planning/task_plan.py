@@ -145,20 +145,35 @@ def plan_tasks(world: WorldModel, robot_width_m: float = 0.5, margin_m: float = 
     return plan
 
 
-def explicit_plan(world: WorldModel, spec: str) -> TaskPlan:
-    """Parse an explicit plan "ID:left,ID:right" (``--plan``) against the world model."""
-    tasks = []
+def parse_plan_spec(spec: str) -> list[tuple[int, PushDirection]]:
+    """Syntax of an explicit plan "ID:left,ID:right" (checkable before anything moves)."""
+    entries = []
     for part in (p.strip() for p in spec.split(",") if p.strip()):
         try:
             sid, sdir = part.split(":")
-            oid, direction = int(sid), PushDirection(sdir.strip().lower())
+            entries.append((int(sid), PushDirection(sdir.strip().lower())))
         except ValueError:
             raise PlanError(f"plan entry {part!r}: expected ID:left or ID:right") from None
+    if not entries:
+        raise PlanError(f"empty plan {spec!r}: expected ID:left or ID:right, comma-separated")
+    return entries
+
+
+def explicit_plan(world: WorldModel, spec: str) -> TaskPlan:
+    """An explicit plan (``--plan``) checked against the world model; a wrong id or a missing
+    primitive makes the plan infeasible with the reason (ids exist only once perception ran)."""
+    tasks = []
+    stairs = world.staircase()
+    center = stairs.y_center_m if stairs else 0.0
+    for oid, direction in parse_plan_spec(spec):
+        entry = f"{oid}:{direction.value}"
         if oid not in world:
-            raise PlanError(f"plan entry {part!r}: no object with id {oid}")
+            known = ", ".join(str(o.id) for o in world.objects()) or "none"
+            return TaskPlan((), center, 0.0, blocked_reason=f"plan entry {entry!r}: no object with id {oid} "
+                            f"(tracked ids: {known})")
         prim = world.get(oid).primitive(direction)
         if prim is None:
-            raise PlanError(f"plan entry {part!r}: object {oid} has no {direction.value} primitive")
+            return TaskPlan((), center, 0.0,
+                            blocked_reason=f"plan entry {entry!r}: object {oid} has no {direction.value} primitive")
         tasks.append(PushTask(oid, direction, prim.length_m, reason="explicit plan"))
-    stairs = world.staircase()
-    return TaskPlan(tuple(tasks), stairs.y_center_m if stairs else 0.0, 0.0)
+    return TaskPlan(tuple(tasks), center, 0.0)

@@ -89,7 +89,7 @@ def test_explicit_plan_parsing_and_errors() -> None:
     oid = add(w, 1, 0.0)
     plan = explicit_plan(w, f"{oid}:right")
     assert plan.tasks[0].direction is PushDirection.RIGHT
-    with pytest.raises(PlanError, match="no object with id 9"):
-        explicit_plan(w, "9:left")
+    bad = explicit_plan(w, "9:left")  # ids exist only after perception: infeasible, with the reason
+    assert not bad.feasible and "no object with id 9" in bad.blocked_reason
     with pytest.raises(PlanError, match="expected ID:left"):
         explicit_plan(w, "1-up")
