@@ -137,6 +137,7 @@ def run_sim(
         on_plan=matcher,
     )
     _preload_recorder()
+    session: PushSession | None = None
     try:
         session = PushSession(cfg, backend, scene.camera, opts)
         if status is not None:
@@ -152,6 +153,8 @@ def run_sim(
         summary = trial_summary(scene.name, result, objects)
         session.close(summary)
     finally:
+        if session is not None:
+            session.shutdown()  # perception worker and recorder process, whatever happened
         backend.close()  # stops a realtime physics thread even when the run raised
     return summary
 
@@ -303,11 +306,16 @@ def run_hardware(
     opts = RunOptions(out_dir=out_dir, plan=plan, timeout_s=cfg.eval.trial_timeout_s, progress=progress,
                       rerun=rerun)
     _preload_recorder()
+    session: PushSession | None = None
     try:
         session = PushSession(cfg, backend, spec, opts)
         if status is not None:
             status.start()
         result = session.run()
+    except BaseException:
+        if session is not None:
+            session.shutdown()  # the summary below is never written: stop the child processes now
+        raise
     finally:
         if status is not None:
             status.stop()

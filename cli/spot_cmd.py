@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -81,7 +82,12 @@ def serve(
 
     from drivers.spot.session import PASSWORD_ENV, USER_ENV
     from pedipush.config import load_scene
-    from sim_backend.fake_spot.server import DEFAULT_USERNAME, FakeSpotServer, open_plant
+    from sim_backend.fake_spot.server import (
+        DEFAULT_USERNAME,
+        FAKE_SWITCH_INTERVAL_S,
+        FakeSpotServer,
+        open_plant,
+    )
 
     if scene is not None:
         load_scene(scene)
@@ -91,6 +97,7 @@ def serve(
     password = password or secrets.token_urlsafe(12)
     server = FakeSpotServer(open_plant(scene), password=password, username=user, port=port,
                             cert_dir=ca_dir)
+    sys.setswitchinterval(FAKE_SWITCH_INTERVAL_S)  # this process serves the fake only
     addr = server.start()
     out.print(f"fake Spot on {addr.host}:{addr.port}  CA: {addr.ca_path}")
     out.print(f"  pedipush check --hostname {addr.host} --port {addr.port} --ca-cert {addr.ca_path}")

@@ -15,6 +15,7 @@ from pedipush.control.settings import ControlSettings
 from pedipush.perception.settings import PerceptionConfig
 from pedipush.planning.settings import PlanningConfig
 from pedipush.planning.settings_executor import ExecutorSettings
+from pedipush.runtime.settings import RealtimeSettings
 from pedipush.scene import Scene
 from pedipush.tracking.settings import TrackingConfig
 
@@ -100,6 +101,7 @@ class Rates(Strict):
 class RuntimeConfig(Strict):
     mode: RuntimeMode = RuntimeMode.LOCKSTEP
     rates_hz: Rates = Rates()
+    realtime: RealtimeSettings = RealtimeSettings()  # perception worker, recorder process
 
 
 class SimConfig(Strict):

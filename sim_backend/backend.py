@@ -43,7 +43,8 @@ def open_sim_backend(config: PedipushConfig, scene: Scene | None = None, **camer
 
     With ``sim.realtime`` the clock is a :class:`RealtimeSimClock`: its physics thread starts
     here (once robot and camera are connected) and stops in ``backend.close()`` (first of the
-    closers); the camera then renders on demand in the reader's thread, never in physics.
+    closers); the camera then renders on demand in the reader's thread, never in physics, and
+    (``runtime.realtime.sim_camera_process``, default) casts its rays in a child process.
     """
     sim = config.sim
     scene = scene if scene is not None else load_scene(sim.scene)
@@ -56,14 +57,20 @@ def open_sim_backend(config: PedipushConfig, scene: Scene | None = None, **camer
         if camera_kw.pop("always_on", False):
             log.warning("sim backend: always_on ignored in realtime mode (frames render on demand)")
         camera_kw["on_demand"] = True
+        if config.runtime.realtime.sim_camera_process and "render_process" not in camera_kw:
+            rt = config.runtime.realtime
+            camera_kw["render_process"] = {"start_method": rt.start_method, "nice": rt.sim_camera_nice}
     camera = SimZedCamera(world, scene.camera, robot, camera_rng, sim.camera_rate_hz, **camera_kw)
     robot.connect()
     camera.connect()
-    clock: SimClock | RealtimeSimClock = RealtimeSimClock(world) if sim.realtime else SimClock(world)
+    rt = config.runtime.realtime
+    clock: SimClock | RealtimeSimClock = (
+        RealtimeSimClock(world, sched=rt.robot_sched, priority=rt.robot_priority) if sim.realtime else SimClock(world)
+    )
     handle = SimHandle(world=world, truth=built.truth, built=built, robot=robot, camera=camera,
                        scene=scene, clock=clock)
     backend = Backend("sim", robot, camera, clock, handle=handle)
-    backend._closers.extend([robot.disconnect, camera.disconnect])
+    backend._closers.extend([robot.disconnect, camera.disconnect, camera.close_renderer])
     if isinstance(clock, RealtimeSimClock):
         backend._closers.append(clock.stop)  # closers run in reverse: physics stops first
         clock.start()

@@ -64,13 +64,18 @@ class SimZedCamera(ContextLifecycle):
     copies the state (qpos, mocap poses, sim time, odometry), then runs ``mj_kinematics`` on
     a private MjData and casts the rays from it with the lock released, so physics keeps
     stepping during the frame. The frame is stamped with the sim time of that copy.
+    With ``render_process`` (realtime sim; needs ``on_demand``) the casting and the noise run
+    in a child process (:class:`~sim_backend.camera_process.CameraRenderProcess`) on its own
+    copy of the model: the caller sleeps in a pipe meanwhile, so the run's process keeps its
+    CPU and GIL for the robot (``last_geomid``/``last_valid`` are then not updated here).
     """
 
     def __init__(self, world: Any, camera_spec: CameraSpec, robot: _OdomSource | None = None,
                  rng: np.random.Generator | None = None, rate_hz: float = 10.0, *,
                  dropout: float = 0.02, flying_prob: float = 0.5, always_on: bool = False,
                  idle_after_s: float = 1.0, baseline_m: float = ZED_BASELINE_M,
-                 ray_threads: int | None = None, on_demand: bool = False) -> None:
+                 ray_threads: int | None = None, on_demand: bool = False,
+                 render_process: dict[str, Any] | None = None) -> None:
         self.world, self.spec, self.robot = world, camera_spec, robot
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.rate_hz, self.dropout, self.flying_prob = rate_hz, dropout, flying_prob
@@ -103,6 +108,17 @@ class SimZedCamera(ContextLifecycle):
         self._mask_self()
         if hasattr(world, "add_controller") and not on_demand:
             world.add_controller(self._tick, rate_hz)
+        self._renderer: Any = None
+        if render_process is not None:
+            if not on_demand:
+                raise ValueError("render_process needs on_demand (the realtime sim)")
+            from sim_backend.camera_process import CameraRenderProcess
+
+            kw = {"dropout": dropout, "flying_prob": flying_prob, "baseline_m": baseline_m,
+                  "ray_threads": self.ray_threads}
+            with world.lock:
+                self._renderer = CameraRenderProcess(self.model, self.data, camera_spec, rate_hz, kw,
+                                                     int(self.rng.integers(2**63)), **render_process)
 
     # ------------------------------------------------------------------ lifecycle
     def connect(self) -> None:
@@ -110,6 +126,11 @@ class SimZedCamera(ContextLifecycle):
 
     def disconnect(self) -> None:
         self.connected = False
+
+    def close_renderer(self) -> None:
+        """Stop the render process, if any (idempotent; the backend's closers call it)."""
+        if self._renderer is not None:
+            self._renderer.close()
 
     # ------------------------------------------------------------------ DepthCamera
     def read_latest(self, max_age_s: float) -> PointCloudFrame | None:
@@ -214,6 +235,11 @@ class SimZedCamera(ContextLifecycle):
                 rd.mocap_quat[:] = self.data.mocap_quat
                 stamp = self._now()
                 o_t_w = self.robot.odom_T_world() if self.robot is not None else np.eye(4)
+            if self._renderer is not None:
+                frame = self._renderer.render(rd.qpos, rd.mocap_pos, rd.mocap_quat, stamp, o_t_w)
+                self.frames_rendered += 1
+                self._latest = frame
+                return frame
             rd.time = stamp
             mujoco.mj_kinematics(self.model, rd)
             return self.capture(rd, stamp, o_t_w)

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from hal.errors import BackendError
+from pedipush.runtime.priority import RobotSched, make_thread_realtime
 from sim_backend.world import SimWorld
 
 log = logging.getLogger(__name__)
@@ -62,14 +63,18 @@ class RealtimeSimClock:
     If it falls behind by more than ``max_lag_s`` (the whole process starved: the CPU, or a
     thread holding the GIL in a C extension) it gives that time up (counted in ``slips``)
     rather than bursting physics to catch up; the default 0.1 s is below the robot's 0.25 s
-    command watchdog, so a process-wide stall alone does not trip it in sim time.
+    command watchdog, so a process-wide stall alone does not trip it in sim time. ``sched``
+    ("fifo"/"rr") gives the physics thread a real-time scheduling policy, as the robot's control
+    thread gets in realtime runs (``runtime.realtime.robot_sched``).
     """
 
     def __init__(self, world: SimWorld, chunk_s: float = 0.004, max_lag_s: float = 0.1,
-                 wall: Callable[[], float] = time.perf_counter) -> None:
+                 wall: Callable[[], float] = time.perf_counter, sched: RobotSched = "other",
+                 priority: int = 20) -> None:
         if chunk_s <= 0 or max_lag_s <= 0:
             raise ValueError(f"chunk_s and max_lag_s must be positive, got {chunk_s}, {max_lag_s}")
         self.world, self.max_lag_s, self._wall = world, max_lag_s, wall
+        self.sched, self.priority = sched, priority  # the physics thread's scheduling (see priority.py)
         self._chunk_steps = max(1, round(chunk_s / world.dt))
         self._cond = threading.Condition()
         self._waiters: list[tuple[int, int]] = []  # (deadline step, ticket) of each sleeper
@@ -167,6 +172,7 @@ class RealtimeSimClock:
     # ------------------------------------------------------------------ physics thread
     def _run(self) -> None:
         try:
+            make_thread_realtime(self.sched, self.priority, "sim physics")
             self._physics_loop()
         except BaseException as e:  # handed to every waiter (sleep_until raises it)
             log.error("realtime sim physics thread failed at t=%.3f: %s: %s", self._sim_t,

@@ -35,9 +35,30 @@ class StreamStats:
     gaps_over_end_time: int = 0  # gaps longer than end_time: the robot's command could expire
     latencies_s: list[float] | None = None
     end_status: str = ""
+    gap_hist: list[int] | None = None  # message gaps per GAP_BUCKETS_MS bucket
 
     def __post_init__(self) -> None:
         self.latencies_s = []
+        self.gap_hist = [0] * (len(GAP_BUCKETS_MS) + 1)
+
+
+#: upper edges (ms) of the gap histograms (joint messages sent, state messages received)
+GAP_BUCKETS_MS: tuple[float, ...] = (5.0, 10.0, 20.0, 30.0, 50.0, 100.0, 200.0)
+
+
+def gap_bucket(gap_s: float) -> int:
+    """Index of ``gap_s`` in a GAP_BUCKETS_MS histogram (the last one: longer than every edge)."""
+    ms = gap_s * 1e3
+    for i, edge in enumerate(GAP_BUCKETS_MS):
+        if ms <= edge:
+            return i
+    return len(GAP_BUCKETS_MS)
+
+
+def gap_histogram(counts: list[int]) -> dict[str, int]:
+    """``{"≤5ms": n, ..., ">200ms": n}`` from bucket counts."""
+    keys = [f"<={e:g}ms" for e in GAP_BUCKETS_MS] + [f">{GAP_BUCKETS_MS[-1]:g}ms"]
+    return dict(zip(keys, counts, strict=True))
 
 
 def _set_ts(stamp: Any, t_s: float) -> None:
@@ -201,6 +222,8 @@ class JointStreamer:
             if self._last_yield_s is not None:
                 gap = now - self._last_yield_s
                 self.stats.max_gap_s = max(self.stats.max_gap_s, gap)
+                assert self.stats.gap_hist is not None
+                self.stats.gap_hist[gap_bucket(gap)] += 1
                 if gap > self.end_time_s:
                     self.stats.gaps_over_end_time += 1
                     self._last_overrun_gap_s = gap

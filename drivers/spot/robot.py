@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from drivers.spot.joint_stream import JointStreamer
+from drivers.spot.joint_stream import JointStreamer, gap_histogram
 from drivers.spot.locomotion import Locomotion
 from drivers.spot.session import SpotSession
 from drivers.spot.state import StateStream
@@ -182,7 +182,13 @@ class SpotRobot(ContextLifecycle):
                for k in ("queued", "sent", "acked", "superseded", "repeats", "gaps_over_end_time",
                          "dropped_queue_full", "skipped_no_timesync", "gains_sent")}
         lat = np.asarray([v for x in streams for v in (x.stats.latencies_s or [])] or [0.0]) * 1e3
-        return {**tot, "activations": len(streams),
+        gaps = [sum(c) for c in zip(*(x.stats.gap_hist or [] for x in streams), strict=True)]
+        state = {}
+        if self.state is not None:
+            state = {"state_gaps": gap_histogram(self.state.gap_hist),
+                     "state_max_gap_ms": round(self.state.max_gap_s * 1e3, 1),
+                     "state_max_age_at_use_ms": round(self.state.max_age_at_use_s * 1e3, 1)}
+        return {**tot, "activations": len(streams), "gaps": gap_histogram(gaps), **state,
                 "max_gap_ms": round(max(x.stats.max_gap_s for x in streams) * 1e3, 2),
                 "not_acknowledged": max(0, tot["sent"] - tot["acked"] - tot["superseded"]),
                 "end_status": streams[-1].stats.end_status,

@@ -12,6 +12,7 @@ from typing import Any
 import grpc
 import numpy as np
 
+from drivers.spot.joint_stream import GAP_BUCKETS_MS, gap_bucket
 from hal.errors import BackendError, StaleDataError
 from hal.types import NUM_JOINTS, BodyState, JointState, RobotState
 
@@ -109,6 +110,9 @@ class StateStream:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="spot-state-stream", daemon=True)
         self.rates: deque[float] = deque(maxlen=400)
+        self.gap_hist = [0] * (len(GAP_BUCKETS_MS) + 1)  # receive gaps between state messages
+        self.max_gap_s = 0.0
+        self.max_age_at_use_s = 0.0  # oldest state ``latest()`` handed out (or refused)
         self.poses = PoseHistory()
 
     def start(self, first_timeout_s: float = 2.0) -> None:
@@ -142,6 +146,10 @@ class StateStream:
                 key = int(msg.last_command.user_command_key)
                 self.poses.add(state.stamp_s, state.body.matrix())
                 with self._lock:
+                    if self._latest is not None:
+                        gap = rx - self._rx_s
+                        self.gap_hist[gap_bucket(gap)] += 1
+                        self.max_gap_s = max(self.max_gap_s, gap)
                     self._latest, self._rx_s = state, rx
                     self.messages += 1
                     self.rates.append(rx)
@@ -162,6 +170,8 @@ class StateStream:
         with self._lock:
             state, rx = self._latest, self._rx_s
         age = self._now() - rx
+        if state is not None:
+            self.max_age_at_use_s = max(self.max_age_at_use_s, age)
         if state is None or age > self.stale_s:
             raise StaleDataError(f"robot state is {age * 1000:.0f} ms old (limit "
                                  f"{self.stale_s * 1000:.0f} ms){'; ' + self.error if self.error else ''}")

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from pedipush.world.geometry import FloatArray, OrientedBox
-from pedipush.world.model import WorldModel
 from pedipush.world.objects import Movability, TrackedObject
 from pedipush.world.staircase import Staircase
 
@@ -17,6 +16,14 @@ GREEN = "#2ecc40"
 RED = "#e8372c"
 MAGENTA = "#e600e6"
 PRIMITIVE_COLORS = {"left": "#00d5e6", "right": "#e600e6"}
+
+
+class WorldLike(Protocol):
+    """What drawing and the recording read from a world model."""
+
+    def staircase(self, staircase_id: int | None = None) -> Staircase | None: ...
+
+    def objects(self) -> tuple[TrackedObject, ...]: ...
 
 
 def _tread_polygons(s: Staircase) -> list[tuple[int, FloatArray]]:
@@ -42,7 +49,7 @@ def _box_side(s: Staircase | None, box: OrientedBox) -> tuple[float, float]:
 
 def draw_world(
     path: Path,
-    world: WorldModel,
+    world: WorldLike,
     initial: dict[int, OrientedBox] | None = None,
     foot_path: FloatArray | None = None,
     title: str = "",

@@ -119,14 +119,19 @@ class Scheduler:
         return self.clock.now_s()
 
     # ------------------------------------------------------------------ realtime
-    def run_realtime(self, should_stop: Callable[[], bool], timeout_s: float) -> float:
-        """Control group on its own thread, perception in a worker, the rest here."""
+    def run_realtime(self, should_stop: Callable[[], bool], timeout_s: float,
+                     thread_init: Callable[[str], None] | None = None) -> float:
+        """Control and perception groups on their own threads, the rest here.
+
+        ``thread_init(group)`` runs first in each group's thread (e.g. its scheduling priority).
+        """
         groups: dict[str, list[Task]] = {}
         for t in self.tasks:
             groups.setdefault(t.group if t.group in ("control", "perception") else "main", []).append(t)
         threads = [
             threading.Thread(
-                target=self._thread_loop, args=(g, tasks, timeout_s), name=f"pedipush-{g}", daemon=True
+                target=self._thread_loop, args=(g, tasks, timeout_s, thread_init), name=f"pedipush-{g}",
+                daemon=True,
             )
             for g, tasks in groups.items()
             if g != "main"
@@ -148,8 +153,11 @@ class Scheduler:
             raise self._error
         return self.clock.now_s()
 
-    def _thread_loop(self, group: str, tasks: list[Task], timeout_s: float) -> None:
+    def _thread_loop(self, group: str, tasks: list[Task], timeout_s: float,
+                     thread_init: Callable[[str], None] | None = None) -> None:
         try:
+            if thread_init is not None:
+                thread_init(group)
             self._loop(tasks, timeout_s, lambda: False)
             self._stop.set()  # timed out: the groups share the timeout (an empty main group waits)
         except BaseException as e:  # handed to the main thread, which re-raises it

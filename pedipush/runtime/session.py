@@ -16,7 +16,7 @@ import pedipush
 from hal.registry import Backend
 from pedipush.config import PedipushConfig, RuntimeMode
 from pedipush.control.contact import ResidualContactEstimator
-from pedipush.control.observation import ObservationBuilder, staircase_terrain
+from pedipush.control.observation import ObservationBuilder
 from pedipush.control.pedipulator import JointLimits
 from pedipush.control.policies import make_pedipulator
 from pedipush.control.rigid_body import RigidBodyModel
@@ -26,10 +26,14 @@ from pedipush.planning.executor_ports import SE2, ControlRequest
 from pedipush.planning.foot_path_planners import ExecutorSegmentPlanner
 from pedipush.planning.task_plan import TaskPlan, explicit_plan, plan_tasks
 from pedipush.runtime.control_task import ControlTask
+from pedipush.runtime.perception_task import PerceptionTask
+from pedipush.runtime.perception_worker import PerceptionWorker, PerceptionWorkerError
+from pedipush.runtime.priority import freeze_heap, make_thread_realtime, reset_thread_scheduling, unfreeze_heap
+from pedipush.runtime.rates import RateKeeper
 from pedipush.runtime.recorder import Recorder
+from pedipush.runtime.recorder_process import RecorderProcess
 from pedipush.runtime.scheduler import Mailbox, Scheduler, Task
 from pedipush.scene import CameraSpec
-from pedipush.tracking.detection import Detection
 from pedipush.tracking.tracker import Tracker
 from pedipush.tracking.visibility import CameraModel
 from pedipush.world.geometry import OrientedBox
@@ -101,14 +105,37 @@ class PushSession:
         self.control = ControlTask(backend.robot, self.policy, self.estimator, self.builder, self.rigid,
                                    request=self._request_value,
                                    policy_every=round(self.control_rate_hz / rates.control))
-        self.recorder = Recorder(self.opts.out_dir, rerun=self.opts.rerun) if self.opts.out_dir else None
-        self._frames_with_stairs = 0
-        self.perception_errors = 0
-        self._terrain_set = False
+        self.realtime = cfg.runtime.mode is RuntimeMode.REALTIME
+        rt = cfg.runtime.realtime
+        self.recorder: Recorder | RecorderProcess | None = None
+        if self.opts.out_dir is not None:
+            if self.realtime and rt.recorder_process:
+                self.recorder = RecorderProcess(self.opts.out_dir, rerun=self.opts.rerun,
+                                                queue_size=rt.recorder_queue, start_method=rt.start_method,
+                                                nice=rt.recorder_nice, drain_timeout_s=rt.recorder_drain_timeout_s)
+            else:
+                self.recorder = Recorder(self.opts.out_dir, rerun=self.opts.rerun)
+        self.rates = RateKeeper()
+        #: realtime: perception (open3d holds the GIL for long stretches) runs in a child process
+        self.worker: PerceptionWorker | None = None
+        if self.realtime and rt.perception_worker and backend.camera is not None:
+            w, h = camera_spec.resolution
+            self.worker = PerceptionWorker(cfg.perception, capacity_points=w * h, start_method=rt.start_method,
+                                           nice=rt.worker_nice, reply_timeout_s=rt.worker_reply_timeout_s)
+            self.worker.start()  # boots (imports) while the rest is built; run() waits for it
+        self.perception_task = PerceptionTask(
+            backend.camera, self.perception if self.worker is None else None, self.world, self.tracker,
+            self.builder, self.rigid, self.control.latest_state, rates.perception, self.rates,
+            recorder=self.recorder, worker=self.worker,
+        )
         self._n_transitions = 0
         self._initial: dict[int, OrientedBox] = {}
         self._last_progress = ""
         self._push_snapshot_done = False
+
+    @property
+    def perception_errors(self) -> int:
+        return self.perception_task.errors
 
     # ------------------------------------------------------------------ plan and goals
     def _request_value(self) -> ControlRequest:
@@ -145,51 +172,11 @@ class PushSession:
         return [SE2(float(start[0]), float(start[1]), s.yaw), SE2(float(top[0]), float(top[1]), s.yaw)]
 
     # ------------------------------------------------------------------ tasks
-    def _perception_tick(self, now_s: float) -> None:
-        cam = self.backend.camera
-        if cam is None:
-            return
-        frame = cam.read_latest(max_age_s=2.5 / self.cfg.runtime.rates_hz.perception)
-        if frame is None:
-            return
-        state = self.control.latest_state.get()
-        robot_pts = None
-        if state is not None:
-            q = self.rigid.config(state.body.position, state.body.quaternion, state.joints.position)
-            robot_pts = self.rigid.leg_segments(q)
-        try:
-            result = self.perception.process(frame, robot_points=robot_pts)
-        except (ValueError, ArithmeticError, IndexError, RuntimeError) as e:
-            # a bad frame must not stop the robot: drop it, say so, count it in the summary
-            self.perception_errors += 1
-            log.error("perception failed on the frame at t=%.2f, frame dropped: %s: %s", frame.stamp_s,
-                      type(e).__name__, e, exc_info=log.isEnabledFor(logging.DEBUG))
-            return
-        if result.staircase is None:
-            return  # no stair frame yet: boxes are stair-locked and clutter is undefined without treads
-        self.world.set_staircase(result.staircase)
-        if result.ground_z is not None:
-            self.world.set_ground(result.ground_z)
-        self._frames_with_stairs += 1
-        if not self._terrain_set or self._frames_with_stairs % 10 == 0:
-            self.builder.set_terrain(staircase_terrain(self.world.staircases(), result.ground_z or 0.0))
-            self._terrain_set = True
-        report = self.tracker.update(
-            [Detection.from_cluster(c) for c in result.clusters], frame.stamp_s, frame.sensor_pose
-        )
-        if self.recorder is not None:
-            self.recorder.log_cloud(frame)
-            self.recorder.log_world(now_s, self.world)
-            for oid, why in report.lost:
-                self.recorder.event(now_s, "lost", object=oid, reason=why)
-            for oid, why in report.off_staircase:
-                self.recorder.event(now_s, "off_staircase", object=oid, reason=why)
-
     def _executor_tick(self, now_s: float) -> None:
         fb = self.control.feedback.get()
         if fb is not None:
             self.executor.feedback = fb
-        if self.executor.phase is Phase.START and self._frames_with_stairs < self.opts.warmup_frames:
+        if self.executor.phase is Phase.START and self.perception_task.frames_with_stairs < self.opts.warmup_frames:
             return
         self.executor.tick(now_s)
         self._request.put(self.executor.request)
@@ -238,20 +225,45 @@ class PushSession:
         tasks = [
             Task("control", self.control_rate_hz, self.control.tick, "control"),
             Task("executor", rates.executor, self._executor_tick, "executor"),
-            Task("perception", rates.perception, self._perception_tick, "perception"),
+            Task("perception", rates.perception, self.perception_task.tick, "perception"),
         ]
-        sched = Scheduler(self.backend.clock, tasks)
+        sched = Scheduler(self.backend.clock, tasks, rates=self.rates)
         t0_wall, t0 = time.perf_counter(), self.backend.clock.now_s()
+
+        def should_stop() -> bool:
+            return self.executor.finished or bool(self.perception_task.failure)
+
         try:
-            if self.cfg.runtime.mode is RuntimeMode.REALTIME:
-                sched.run_realtime(lambda: self.executor.finished, self.opts.timeout_s)
+            if self.worker is not None:
+                try:
+                    self.worker.wait_ready(self.cfg.runtime.realtime.worker_start_timeout_s)
+                except PerceptionWorkerError as e:
+                    self.perception_task.failure = str(e)
+            if self.perception_task.failure:
+                pass  # nothing ran: the robot was never commanded; the run ends with the reason
+            elif self.realtime:
+                rt = self.cfg.runtime.realtime
+                freeze_heap()  # no full-heap GC pause in the control thread
+                raised = make_thread_realtime(rt.executor_sched, rt.executor_priority, "executor")
+                try:
+                    sched.run_realtime(should_stop, self.opts.timeout_s, thread_init=self._thread_init)
+                finally:
+                    if raised:
+                        reset_thread_scheduling()
+                    unfreeze_heap()
             else:
-                sched.run_lockstep(lambda: self.executor.finished, self.opts.timeout_s)
+                sched.run_lockstep(should_stop, self.opts.timeout_s)
         except BaseException:
             log.error("run aborted: commanding a safe stop")
             self.backend.robot.safe_stop()
             raise
-        if not self.executor.finished:
+        finally:
+            self._stop_worker()
+        if self.perception_task.failure and not self.executor.finished:
+            self.executor.failure = self.executor.failure or self.perception_task.failure
+            log.error("run ended: %s; commanding a safe stop", self.perception_task.failure)
+            self.backend.robot.safe_stop()
+        elif not self.executor.finished:
             self.executor.failure = self.executor.failure or f"timed out after {self.opts.timeout_s:.0f} s"
             self.backend.robot.safe_stop()
         elif self.control.in_joint_control:
@@ -271,7 +283,33 @@ class PushSession:
             out_dir=self.opts.out_dir,
         )
 
+    def _thread_init(self, group: str) -> None:
+        rt = self.cfg.runtime.realtime
+        if group == "control":
+            make_thread_realtime(rt.robot_sched, rt.robot_priority, group)
+        else:
+            make_thread_realtime(rt.executor_sched, rt.executor_priority, group)
+
+    def _stop_worker(self) -> None:
+        w = self.worker
+        if w is None:
+            return
+        lat = np.asarray(self.perception_task.latencies_s) * 1e3
+        if lat.size:
+            log.info("perception worker: %d frames sent, %d replies (%d dropped on errors), latency p50 %.0f ms "
+                     "p99 %.0f ms", w.frames_sent, w.replies, w.errors, np.percentile(lat, 50),
+                     np.percentile(lat, 99))
+        w.close()
+
+    def shutdown(self) -> None:
+        """Stop every child process this session started (idempotent; for every exit path)."""
+        self._stop_worker()
+        if isinstance(self.recorder, RecorderProcess):
+            self.recorder.close()
+
     def close(self, summary: dict[str, Any]) -> None:
+        """Write the summary and finish the recording (waits for a recorder process to write all)."""
         if self.recorder is not None:
             summary = {"pedipush_version": pedipush.__version__, **summary}
             self.recorder.finish(summary)
+        self.shutdown()

@@ -192,9 +192,14 @@ class RobotCommandStreaming(Base, robot_command_service_pb2_grpc.RobotCommandStr
                     return self._end(req, JCS.STATUS_INVALID_REQUEST, "gains need 12 values each")
                 gains = (np.array(u.gains.k_q_p), np.array(u.gains.k_qd_p))
             end_s = ts_s(u.end_time) if u.HasField("end_time") else 0.0
-            if end_s < now_robot:
-                with core.lock:
+            with core.lock:
+                core.stats.margins_s.append(end_s - now_robot)
+                core.stats.transits_s.append(time.time() - ts_s(req.header.request_timestamp))
+            with core.lock:
+                late = core.expired(end_s, now_robot)
+                if late:
                     core.stats.expired += 1
+            if late:
                 continue
             if not active:
                 return self._end(req, JCS.STATUS_INACTIVE, "no active joint_request command")

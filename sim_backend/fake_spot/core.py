@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,6 +17,12 @@ from hal.types import NUM_JOINTS, JointCommand, RobotState, WalkGoal, WalkState,
 log = logging.getLogger(__name__)
 
 DEFAULT_SKEW_S = 7.25  # robot clock = local clock + skew (so a missing conversion shows)
+#: the plant gets each new joint target once; an unchanged one is re-sent this often (it keeps the
+#: sim's own watchdog fed while the command is valid; the servo targets persist in between)
+PLANT_RESEND_S = 0.05
+#: a plant tick this much later than its period means the fake itself did not run (its process
+#: starved of CPU or GIL on a loaded host); see ``FakeSpotCore.stall_credit_s``
+STALL_THRESHOLD_S = 0.005
 
 
 @dataclass
@@ -43,7 +50,15 @@ class JointStreamStats:
     last_key: int = 0
     last_received_robot_s: float = 0.0
     max_receive_gap_s: float = 0.0  # longest time between two joint messages of one stream
+    fake_stalls: int = 0  # plant ticks that came STALL_THRESHOLD_S or more late (the fake starved)
+    fake_stall_s: float = 0.0  # their total lateness
+    max_fake_stall_s: float = 0.0
+    stall_excused: int = 0  # expiries not charged to the client: the fake itself had stalled
     receive_times_local_s: list[float] = field(default_factory=list, repr=False)
+    #: end_time − robot time when each joint message arrived (what was left of its validity)
+    margins_s: list[float] = field(default_factory=list, repr=False)
+    #: arrival − the client's request_timestamp (one host, one wall clock: the message's transit)
+    transits_s: list[float] = field(default_factory=list, repr=False)
 
 
 @dataclass
@@ -86,6 +101,14 @@ class FakeSpotCore:
         self.joint_target: JointCommand | None = None
         self.joint_end_robot_s = 0.0
         self.joint_gains: tuple[np.ndarray, np.ndarray] | None = None
+        self._joint_new = False  # a joint message arrived since the plant was last commanded
+        self._joint_sent_s = 0.0  # monotonic time the plant was last commanded
+        #: recent intervals (robot time) in which the fake itself did not run: its plant ticks came
+        #: late (process starved of CPU or GIL on a shared host). A robot's control loop does not
+        #: stall; the fake's can, and then the client's messages wait unread in its socket. So
+        #: expiry is judged on the time the fake was running (see ``expired``).
+        self._stalls: deque[tuple[float, float]] = deque(maxlen=64)
+        self._last_tick_robot_s = self.robot_now_s()
         self.state: RobotState = plant.robot.read_state()
         self.state_robot_s = self.robot_now_s()
         self._t0 = time.monotonic()
@@ -214,6 +237,7 @@ class FakeSpotCore:
     def accept_joint(self, cmd: JointCommand, end_robot_s: float, key: int) -> None:
         with self.lock:
             self.joint_target = cmd
+            self._joint_new = True
             self.joint_end_robot_s = end_robot_s
             self.stats.applied += 1
             self.stats.last_key = key
@@ -228,9 +252,39 @@ class FakeSpotCore:
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
 
+    def expired(self, end_robot_s: float, now_robot_s: float) -> bool:
+        """Whether a joint command valid until ``end_robot_s`` has expired at ``now_robot_s``. When
+        the fake itself did not run for (all but a stall threshold of) the time since end_time,
+        the lateness is its own, not the client's: not expired (counted in
+        ``stats.stall_excused``). Otherwise strict. Lock held."""
+        if end_robot_s >= now_robot_s:
+            return False
+        stalled = sum(max(0.0, min(b, now_robot_s) - max(a, end_robot_s)) for a, b in self._stalls)
+        ongoing_from = self._last_tick_robot_s + self._period  # a stall the loop has not seen yet
+        if now_robot_s - ongoing_from >= STALL_THRESHOLD_S:
+            stalled += now_robot_s - max(ongoing_from, end_robot_s)
+        if stalled > 0.0 and now_robot_s - end_robot_s - stalled <= STALL_THRESHOLD_S:
+            self.stats.stall_excused += 1
+            return False
+        return True
+
+    def _note_tick(self, gap_s: float) -> None:
+        now_r = self.robot_now_s()
+        late = gap_s - self._period
+        with self.lock:
+            self._last_tick_robot_s = now_r
+            if late >= STALL_THRESHOLD_S:
+                self._stalls.append((now_r - late, now_r))
+                self.stats.fake_stalls += 1
+                self.stats.fake_stall_s += late
+                self.stats.max_fake_stall_s = max(self.stats.max_fake_stall_s, late)
+
     def _plant_loop(self) -> None:
-        next_t = time.monotonic()
+        next_t = prev = time.monotonic()
         while not self._stop.is_set():
+            now = time.monotonic()
+            self._note_tick(now - prev)
+            prev = now
             try:
                 self.step()
             except BackendError as e:  # the plant's own safety (watchdog) fired
@@ -252,12 +306,18 @@ class FakeSpotCore:
                 self.plant.clock.sleep_until(self._clock0 + (time.monotonic() - self._t0))
             robot = self.plant.robot
             if self.joint_active and self.joint_target is not None:
-                if self.robot_now_s() > self.joint_end_robot_s:
-                    self.event("joint command end_time passed: robot holds by standing")
+                now_robot = self.robot_now_s()
+                if self.expired(self.joint_end_robot_s, now_robot):
+                    since = now_robot - self.stats.last_received_robot_s
+                    self.event(f"joint command end_time passed: robot holds by standing (last "
+                               f"message {since * 1e3:.0f} ms ago, valid for "
+                               f"{(self.joint_end_robot_s - self.stats.last_received_robot_s) * 1e3:.0f}"
+                               " ms after its arrival)")
                     self._end_joint("command expired")
                     self._robot_stand()
-                else:
-                    robot.send_joint_command(self.joint_target)
+                elif self._joint_new or time.monotonic() - self._joint_sent_s > PLANT_RESEND_S:
+                    robot.send_joint_command(self.joint_target)  # the servo targets persist
+                    self._joint_new, self._joint_sent_s = False, time.monotonic()
             rec = self.commands.get(self.active_id)
             if rec is not None and rec.kind == "se2" and rec.status == "processing":
                 rec.walk = robot.walk_status()

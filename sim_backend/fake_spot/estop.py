@@ -7,6 +7,7 @@ import time
 from typing import Any
 
 from bosdyn.api import estop_pb2, estop_service_pb2_grpc
+from bosdyn.client.estop import response_from_challenge  # at start-up: not in the first check-in
 
 from sim_backend.fake_spot.services import Base
 
@@ -83,8 +84,6 @@ class Estop(Base, estop_service_pb2_grpc.EstopServiceServicer):
         return self.reply(resp, request, t)
 
     def EstopCheckIn(self, request: Any, context: Any) -> Any:
-        from bosdyn.client.estop import response_from_challenge
-
         core, t = self.core, self.core.robot_now_s()
         resp = estop_pb2.EstopCheckInResponse()
         resp.request.CopyFrom(request)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -11,6 +12,7 @@ from bosdyn.api import image_pb2, image_service_pb2_grpc
 from scipy.spatial.transform import Rotation
 
 from sim_backend.fake_spot.core import FakeSpotCore
+from sim_backend.fake_spot.render_thread import RenderThread
 from sim_backend.fake_spot.services import Base
 from sim_backend.fake_spot.wire import add_frame, matrix_to_se3, se3, ts
 from sim_backend.fake_spot.zed_source import ZED_SOURCE, ZedDepthSource
@@ -116,10 +118,16 @@ def image_source(name: str) -> image_pb2.ImageSource:
 
 
 class ImageSvc(Base, image_service_pb2_grpc.ImageServiceServicer):
+    """Depth images; every frame is rendered on the low-priority render thread (render_thread.py)."""
+
     def __init__(self, core: FakeSpotCore, cast: RayCaster, zed: ZedDepthSource | None = None) -> None:
         super().__init__(core)
         self.cast = cast
         self.zed = zed  # the front ZED-equivalent source when the plant is the sim
+        self.renderer = RenderThread()
+
+    def close(self) -> None:
+        self.renderer.stop()
 
     def ListImageSources(self, request: Any, context: Any) -> Any:
         t = self.core.robot_now_s()
@@ -144,14 +152,14 @@ class ImageSvc(Base, image_service_pb2_grpc.ImageServiceServicer):
             ir = resp.image_responses.add()
             name = req.image_source_name
             if self.zed is not None and name == ZED_SOURCE:  # rendered outside the core lock
-                if not self.zed.fill(ir, state_stamp_s, stamp, body):
+                if not self.renderer.call(partial(self.zed.fill, ir, state_stamp_s, stamp, body)):
                     ir.status = image_pb2.ImageResponse.STATUS_IMAGE_DATA_ERROR
                 continue
             if name not in DEPTH_SOURCES:
                 ir.status = image_pb2.ImageResponse.STATUS_UNKNOWN_CAMERA
                 continue
             b_T_s = DEPTH_SOURCES[name]
-            depth = render_depth(odom_T_body @ b_T_s, self.cast)
+            depth = self.renderer.call(partial(render_depth, odom_T_body @ b_T_s, self.cast))
             ir.source.CopyFrom(image_source(name))
             shot = ir.shot
             shot.acquisition_time.CopyFrom(ts(stamp))

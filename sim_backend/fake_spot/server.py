@@ -32,6 +32,10 @@ from sim_backend.fake_spot.zed_source import ZedDepthSource
 log = logging.getLogger(__name__)
 
 DEFAULT_USERNAME = "pedipush"
+#: GIL switch interval for a fake Spot in its own process (Python's default is 5 ms): a servicer
+#: thread waiting for the GIL behind the plant, physics and render threads gets it within this
+#: (a robot's 333 Hz streams have no GIL to wait for)
+FAKE_SWITCH_INTERVAL_S = 0.0005
 
 
 @dataclass(frozen=True)
@@ -76,8 +80,8 @@ class FakeSpotServer:
             command.RobotCommand(c), s)
         robot_command_service_pb2_grpc.add_RobotCommandStreamingServiceServicer_to_server(
             command.RobotCommandStreaming(c), s)
-        image_service_pb2_grpc.add_ImageServiceServicer_to_server(
-            images.ImageSvc(c, cast or default_caster(plant), zed_source(plant)), s)
+        self._images = images.ImageSvc(c, cast or default_caster(plant), zed_source(plant))
+        image_service_pb2_grpc.add_ImageServiceServicer_to_server(self._images, s)
 
     def start(self) -> FakeSpotAddress:
         creds = grpc.ssl_server_credentials([(self._tls.key_pem, self._tls.cert_pem)])
@@ -98,6 +102,7 @@ class FakeSpotServer:
 
     def stop(self, grace_s: float = 0.5) -> None:
         self._server.stop(grace_s).wait(timeout=grace_s + 2.0)
+        self._images.close()
         self.core.stop()
         self.core.plant.close()
         if self._tmp is not None:

@@ -66,11 +66,28 @@ class FakeSpotProcess:
             self.proc.wait(timeout=5)
 
 
-#: Timing margins for the end-to-end runs on a shared 2-core CI box: the runtime, the fake and the
-#: other jobs compete for the CPU, and client stalls of 100–310 ms were measured there
-#: (joint_stream.max_gap_ms; one of 312 ms). The defaults (50 ms end_time, 100 ms stale state,
-#: 250 ms watchdog) are what a dedicated robot client uses; every safety path is the same, only later.
-SHARED_BOX_SETS = ["spot.joint_end_time_s=0.5", "spot.state_stale_s=0.6", "robot.watchdog_s=0.75"]
+#: Timing margins of the end-to-end runs (``pedipush run --robot spot`` against the fake in its own
+#: process) on a shared 2-core box, from the measured distributions. Other sessions on the box
+#: starve both processes together (each session is its own scheduler autogroup: their ``nice``
+#: does not apply to ours): joint messages reached the fake up to 119 ms after they were made,
+#: gaps between them at the fake were up to 186 ms (a stall of the fake itself is not charged to
+#: the client, see FakeSpotCore.expired); robot-state gaps at the client reached 230 ms, and
+#: 300–800 ms at the first push, where the executor's planning tick takes 1.6–2.4 s of the
+#: client's CPU. So a joint command lives 250 ms; state is stale, and an unacknowledged command
+#: a fault, after 500 ms (the watchdog too). Every safety path is the one of the issue's margins
+#: (end_time now + 50 ms, stale 100 ms, watchdog 250 ms: the config defaults), only later. Those
+#: held when this session's processes had the CPU to themselves (gaps at the fake ≤ 50 ms,
+#: transit p99 5–11 ms); ``PEDIPUSH_HIL_ISSUE_MARGINS=1`` runs with them.
+SHARED_BOX_SETS = ["spot.joint_end_time_s=0.25", "spot.state_stale_s=0.5", "robot.watchdog_s=0.5"]
+ISSUE_MARGINS_ENV = "PEDIPUSH_HIL_ISSUE_MARGINS"
+
+
+def e2e_timing_sets() -> list[str]:
+    """``--set`` overrides for the end-to-end runs: none (the issue's margins) when
+    ``PEDIPUSH_HIL_ISSUE_MARGINS=1``, else SHARED_BOX_SETS."""
+    import os
+
+    return [] if os.environ.get(ISSUE_MARGINS_ENV) == "1" else list(SHARED_BOX_SETS)
 
 
 def run_outcomes(summary: dict, truth: list[dict], tracking_tol_m: float = 0.10,

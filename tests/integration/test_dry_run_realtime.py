@@ -7,6 +7,16 @@ What is measured (the issue asks for 0 control overruns at 50 Hz):
   period after their due time.
 - This test also times the 50 Hz policy ticks on their own (a wrapper around
   ``ControlTask.tick``) against the 20 ms policy period: that is the issue's criterion.
+- ``rates.perception`` is the session's perception task (camera read, hand-off, applying the
+  result); ``rates.perception_worker`` is process() in the perception worker process;
+  ``rates.tracking`` is tracker.update. All are printed; perception's p99 is reported.
+
+What the realtime runtime does for it (defaults, see pedipush/runtime/settings.py): perception
+in a worker process, snapshots and rerun in a recorder process, the sim camera's ray casting
+in a child process, gc.freeze() for the run, and SCHED_FIFO for the control and physics threads
+(20) and the executor and perception threads (10) where the OS allows it (root here). On this
+shared 2-core machine (load 7-12 from other sessions) nice-0 threads waited 100-400 ms for a
+CPU; the outcome (climbed) still depends on perception getting enough CPU in the children.
 """
 
 from __future__ import annotations
