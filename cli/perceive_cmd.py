@@ -257,6 +257,7 @@ def register(app: typer.Typer, bench_app: typer.Typer) -> None:
             "total_p99_ms": float(np.percentile(tot, 99)),
             "stages_p50_ms": {k: float(np.percentile(v, 50)) for k, v in stages.items() if k != "total"},
             "cpu_p50_ms": float(np.percentile(cpu, 50)),
+            "cpu_p99_ms": float(np.percentile(cpu, 99)),
             "load_average": os.getloadavg()[0],
         }
         if json_out:
@@ -268,7 +269,8 @@ def register(app: typer.Typer, bench_app: typer.Typer) -> None:
             f"p99 {report['total_p99_ms']:.1f} ms over {frames} frames (targets 40 / 80 ms)"
         )
         out.print(
-            f"  process CPU time p50 {report['cpu_p50_ms']:.1f} ms (all threads); 1-min load average "
+            f"  process CPU time p50 {report['cpu_p50_ms']:.1f} ms, p99 {report['cpu_p99_ms']:.1f} ms (all threads; "
+            "wall time far above it means other processes held the cores); 1-min load average "
             f"{report['load_average']:.1f} on {os.cpu_count()} cores — wall times on a shared machine are "
             "pessimistic"
         )

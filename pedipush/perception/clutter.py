@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from pedipush.perception.cloud import dbscan, voxel_down_counted
 from pedipush.perception.settings import PerceptionConfig
+from pedipush.perception.stairs import median1d, percentile1d
 from pedipush.world.geometry import FloatArray, OrientedBox, rot2
 from pedipush.world.objects import MovablePrimitive
 from pedipush.world.staircase import Staircase
@@ -81,14 +82,19 @@ def stair_aligned_box(
     yaw = stair.yaw if stair is not None else 0.0
     origin = stair.origin[:2] if stair is not None else np.zeros(2)
     xy = (points[:, :2] - origin) @ rot2(yaw)
-    lowest = points[:, 2] <= np.percentile(points[:, 2], 10) + 0.02
-    k, sz = support_height(stair, ground_z, float(np.median(xy[lowest, 0])), float(np.median(xy[lowest, 1])))
-    gap = float(np.percentile(points[:, 2], 2) - sz)
-    x0, x1 = np.percentile(xy[:, 0], [1, 99])
-    y0, y1 = np.percentile(xy[:, 1], [1, 99])
-    top = float(np.percentile(points[:, 2], 99.5))
-    top_pts = points[:, 2] > top - 0.025
-    top_depth = float(np.subtract(*np.percentile(xy[top_pts, 0], [90, 10]))) if top_pts.sum() >= 2 else 0.0
+    z = points[:, 2]
+    z10, z2, top = percentile1d(z, (10, 2, 99.5))
+    lowest = z <= z10 + 0.02
+    k, sz = support_height(stair, ground_z, median1d(xy[lowest, 0]), median1d(xy[lowest, 1]))
+    gap = z2 - sz
+    x0, x1 = percentile1d(xy[:, 0], (1, 99))
+    y0, y1 = percentile1d(xy[:, 1], (1, 99))
+    top_pts = z > top - 0.025
+    if top_pts.sum() >= 2:
+        t90, t10 = percentile1d(xy[top_pts, 0], (90, 10))
+        top_depth = t90 - t10
+    else:
+        top_depth = 0.0
     hidden_top = sensor_z is not None and (sensor_z < top or (sensor_z < top + 0.2 and top_depth < 0.04))
     if stair is not None and k >= 1 and hidden_top:
         # top face hidden from (or grazing for) a camera below or near its height: only the front

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import enum
+import math
 
 import numpy as np
 import numpy.typing as npt
 
 from pedipush.perception.settings import PerceptionConfig
-from pedipush.world.geometry import FloatArray, rot2
+from pedipush.world.geometry import FloatArray
 from pedipush.world.staircase import Staircase
 
 LabelArray = npt.NDArray[np.int8]
+F32Array = npt.NDArray[np.float32]
 
 
 class PointLabel(enum.IntEnum):
@@ -60,70 +62,113 @@ def label_valid(
 ) -> LabelArray:
     """Labels of valid points ``p`` (M, 3); ``delta`` = p − sensor position (None: unknown).
 
+    Row-array front end of ``label_columns`` (which the pipeline calls with its own columns).
+    """
+    cols = np.array(np.asarray(p).T, dtype=np.float32, order="C")
+    if delta is None:
+        return label_columns(cols, None, None, stair, ground_z, cfg)
+    dc = np.array(np.asarray(delta).T, dtype=np.float32, order="C")
+    rng = np.sqrt(dc[0] * dc[0] + dc[1] * dc[1] + dc[2] * dc[2])
+    return label_columns(cols, dc, rng, stair, ground_z, cfg)
+
+
+def label_columns(
+    cols: F32Array,
+    dcols: F32Array | None,
+    rng: F32Array | None,
+    stair: Staircase | None,
+    ground_z: float | None,
+    cfg: PerceptionConfig,
+) -> LabelArray:
+    """Labels of valid points given as float32 columns ``cols`` (3, M) = x, y, z (odom).
+
+    ``dcols`` (3, M): point − sensor position, ``rng`` (M,): its norm (both None: sensor unknown).
     Stereo noise σ = coeff·d² lies along the viewing ray, so each surface test gets
     ``surface_tol_m`` plus 2.5 σ times the ray's component along that surface's normal
     (riser: stair x, tread and ground: z, wall: stair y), i.e. 2.5·coeff·d·|Δ_axis|.
-    Ground points are settled first; the stair tests run (float32) on the rest near the stairs.
+    One vectorised pass over all points (float32, no gathers of the point rows): ground first,
+    then the stair tests; the results are combined by mask at the end.
     """
-    base = cfg.surface_tol_m
-    out = np.full(len(p), PointLabel.OTHER, dtype=np.int8)
-    if delta is not None:
-        kd = (2.5 * cfg.depth_noise_coeff) * np.sqrt(np.einsum("ij,ij->i", delta, delta))
-    else:
-        delta = np.ones_like(p)
-        kd = np.zeros(len(p))
+    base = np.float32(cfg.surface_tol_m)
+    cap = np.float32(0.2)
+    m_pts = cols.shape[1]
+    out = np.full(m_pts, PointLabel.OTHER, dtype=np.int8)
+    px, py, pz = cols[0], cols[1], cols[2]
+    kd = (np.float32(2.5 * cfg.depth_noise_coeff) * rng) if rng is not None else None
+
+    def tol_along(comp: F32Array | None, kd: F32Array | None) -> F32Array | np.float32:
+        """Surface tolerance grown by the depth noise along the ray's ``comp`` component."""
+        if kd is None or comp is None:
+            return base
+        return np.minimum(base + kd * np.abs(comp), cap)
+
     gz = ground_z if ground_z is not None else (stair.origin[2] if stair is not None else None)
-    rest = np.arange(len(p))
+    ground = None
     if gz is not None:
-        ground = np.abs(p[:, 2] - gz) < np.minimum(base + kd * np.abs(delta[:, 2]), 0.2)
-        out[ground] = PointLabel.GROUND
-        rest = np.flatnonzero(~ground)
-    if stair is None or len(rest) == 0:
+        ground = np.abs(pz - np.float32(gz)) < tol_along(dcols[2] if dcols is not None else None, kd)
+    if stair is None:
+        if ground is not None:
+            out[ground] = PointLabel.GROUND
         return out
     n = extrapolated_steps(stair)
-    run, rise = stair.run_m, stair.rise_m
-    lo, hi = lateral_table(stair, n)
-    lo, hi = lo - stair.y_center_m, hi - stair.y_center_m
-    x_end = n * run + (stair.top_landing_m if stair.top_landing_m == stair.top_landing_m else 1.0)
-    xy = (p[rest, :2] - stair.origin[:2]) @ rot2(stair.yaw)
-    near = (xy[:, 0] > -0.3) & (xy[:, 0] < x_end + 0.3) & (xy[:, 1] > lo.min() - 0.4) & (xy[:, 1] < hi.max() + 0.4)
-    rest, xy = rest[near], xy[near]
-    f32 = np.float32
-    x = xy[:, 0].astype(f32)
-    y = (xy[:, 1] - stair.y_center_m).astype(f32)
-    z = (p[rest, 2] - stair.origin[2]).astype(f32)
-    dl = delta[rest].astype(f32)
-    kr = kd[rest].astype(f32)
-    lo, hi = lo.astype(f32), hi.astype(f32)
-    c, s = np.cos(stair.yaw), np.sin(stair.yaw)
-    tol_x = np.minimum(base + kr * np.abs(dl[:, 0] * c + dl[:, 1] * s), 0.2)
-    tol_y = np.minimum(base + kr * np.abs(dl[:, 1] * c - dl[:, 0] * s), 0.2)
-    tol = np.minimum(base + kr * np.abs(dl[:, 2]), 0.2)
-    k = np.clip(np.floor(x / run) + 1, 0, n).astype(np.int64)
+    run, rise = np.float32(stair.run_m), np.float32(stair.rise_m)
+    lo64, hi64 = lateral_table(stair, n)
+    lo64, hi64 = lo64 - stair.y_center_m, hi64 - stair.y_center_m
+    lo, hi = lo64.astype(np.float32), hi64.astype(np.float32)
+    x_end = n * stair.run_m + (stair.top_landing_m if stair.top_landing_m == stair.top_landing_m else 1.0)
+    c, s = math.cos(stair.yaw), math.sin(stair.yaw)
+    c32, s32 = np.float32(c), np.float32(s)
+    ox, oy = stair.origin[0], stair.origin[1]
+    # stair frame: x = (p − o)·(c, s); y = (p − o)·(−s, c) − y_centre
+    x = px * c32 + py * s32 - np.float32(ox * c + oy * s)
+    y = py * c32 - px * s32 - np.float32(oy * c - ox * s + stair.y_center_m)
+    z = pz - np.float32(stair.origin[2])
+    near = (x > -0.3) & (x < x_end + 0.3) & (y > lo.min() - 0.4) & (y < hi.max() + 0.4)
+    if ground is not None:
+        near &= ~ground
+    sel = None
+    if np.count_nonzero(near) < 0.6 * m_pts:  # most points far from the stairs: test the rest only
+        sel = np.flatnonzero(near)
+        x, y, z = x[sel], y[sel], z[sel]
+        dcols = dcols[:, sel] if dcols is not None else None
+        kd = kd[sel] if kd is not None else None
+        near = np.ones(len(sel), dtype=bool)
+    if dcols is not None:
+        tol_x = tol_along(dcols[0] * c32 + dcols[1] * s32, kd)
+        tol_y = tol_along(dcols[1] * c32 - dcols[0] * s32, kd)
+        tol = tol_along(dcols[2], kd)
+    else:
+        tol_x = tol_y = tol = base
+    k = np.clip(np.floor(x / run) + 1, 0, n).astype(np.int32)  # (int32: float → int64 casts are slow)
     lok, hik = lo[k], hi[k]
     inside = (y >= lok - tol_y) & (y <= hik + tol_y)
     # a horizontal surface at tread height m behind riser m is tread m or the landing after it
-    m = np.clip(np.rint(z / rise), 1, n).astype(np.int64)
-    tread = (inside | (k >= n)) & (np.abs(z - m * rise) < tol) & (x > (m - 1) * run - tol_x) & (m <= k)
-    j = np.clip(np.rint(x / run), 0, n - 1).astype(np.int64)  # riser j+1 stands at x = j·run
+    mf = np.clip(np.rint(z / rise), 1, n)
+    tread = (inside | (k >= n)) & (np.abs(z - mf * rise) < tol) & (x > (mf - 1) * run - tol_x) & (mf <= k)
+    jf = np.clip(np.rint(x / run), 0, n - 1)  # riser j+1 stands at x = j·run
+    j1 = jf.astype(np.int32) + 1
     riser = (
-        (np.abs(x - j * run) < tol_x)
-        & (z > j * rise - tol)
-        & (z < (j + 1) * rise + tol)
-        & (y >= lo[j + 1] - tol_y)
-        & (y <= hi[j + 1] + tol_y)
+        (np.abs(x - jf * run) < tol_x)
+        & (z > jf * rise - tol)
+        & (z < (jf + 1) * rise + tol)
+        & (y >= lo[j1] - tol_y)
+        & (y <= hi[j1] + tol_y)
     )
     on_stair_x = (x > -tol_x) & (x < x_end + tol_x)
     side = on_stair_x & (z < k * rise + tol) & ((np.abs(y - lok) < tol_y) | (np.abs(y - hik) < tol_y))
-    wall = np.zeros(len(rest), dtype=bool)
+    wall = np.zeros(len(x), dtype=bool)
     if stair.wall_left:
-        wall |= on_stair_x & (y > hik - tol_y) & (y < hik + 0.2)
+        wall |= on_stair_x & (y > hik - tol_y) & (y < hik + cap)
     if stair.wall_right:
-        wall |= on_stair_x & (y < lok + tol_y) & (y > lok - 0.2)
-    sub = np.full(len(rest), PointLabel.OTHER, dtype=np.int8)
-    sub[wall] = PointLabel.WALL
-    sub[side & ~wall] = PointLabel.RISER
-    sub[riser] = PointLabel.RISER
-    sub[tread] = PointLabel.TREAD
-    out[rest] = sub
+        wall |= on_stair_x & (y < lok + tol_y) & (y > lok - cap)
+    sub = np.full(len(x), PointLabel.OTHER, dtype=np.int8)
+    sub[wall & near] = PointLabel.WALL
+    sub[(riser | (side & ~wall)) & near] = PointLabel.RISER
+    sub[tread & near] = PointLabel.TREAD
+    if sel is None:
+        out = sub
+    else:
+        out[sel] = sub
+    if ground is not None:
+        out[ground] = PointLabel.GROUND
     return out

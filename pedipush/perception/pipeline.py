@@ -11,9 +11,9 @@ import numpy as np
 import numpy.typing as npt
 
 from hal.types import PointCloudFrame
-from pedipush.perception.cloud import bottom_slope, normals, valid_mask, voxel_down
+from pedipush.perception.cloud import bottom_slope, normals, voxel_down
 from pedipush.perception.clutter import Cluster, ClutterStats, segment_clutter
-from pedipush.perception.labels import LabelArray, PointLabel, label_valid
+from pedipush.perception.labels import LabelArray, PointLabel, label_columns
 from pedipush.perception.primitives import movable_primitives
 from pedipush.perception.settings import PerceptionConfig
 from pedipush.perception.stair_filter import StaircaseEstimator
@@ -103,40 +103,48 @@ class Perception:
         warnings: list[str] = []
         if frame.frame != "odom":
             warnings.append(f"cloud frame is {frame.frame!r}, expected 'odom'")
-        d2 = np.zeros(0)  # squared range per input point (known sensor only)
+        # one float32 column copy (x, y, z rows) feeds the range filter, the ground band and the
+        # labeller; float64 rows are gathered only where open3d or the box fits need them
+        cols = np.array(pts_all.T, dtype=np.float32, order="C")
+        dcols: npt.NDArray[np.float32] | None = None
+        rng: npt.NDArray[np.float32] | None = None
         if sensor is not None:
-            d_all = pts_all - sensor
-            d2 = np.einsum("ij,ij->i", d_all, d_all)  # NaN compares False
+            dcols = cols - sensor.astype(np.float32)[:, None]
+            d2 = dcols[0] * dcols[0] + dcols[1] * dcols[1] + dcols[2] * dcols[2]  # NaN compares False
             idx = np.flatnonzero((d2 >= cfg.min_range_m**2) & (d2 <= cfg.max_range_m**2))
         else:
-            idx = np.flatnonzero(valid_mask(pts_all, None, cfg.min_range_m, cfg.max_range_m))
+            idx = np.flatnonzero(np.isfinite(cols).all(axis=0))
         if len(idx) < 50:
             return self._empty(frame, f"only {len(idx)} valid points", t0)
-        pts = pts_all[idx]
-        delta = d_all[idx] if sensor is not None else None
+        if len(idx) < len(pts_all):
+            cols = cols[:, idx]
+            if dcols is not None:
+                dcols, d2 = dcols[:, idx], d2[idx]
+        if dcols is not None:
+            rng = np.sqrt(d2)
         timing: dict[str, float] = {}
         t = time.perf_counter()
         gz = ground_z if ground_z is not None else self.estimator.ground_z
         if gz is None:
-            gz = ground_level(pts[:, 2], None if sensor is None else float(sensor[2]))
+            gz = ground_level(cols[2].astype(np.float64), None if sensor is None else float(sensor[2]))
         if gz is None:
-            not_ground = np.ones(len(pts), bool)
-        elif delta is not None:
+            not_ground = np.ones(len(idx), bool)
+        elif dcols is not None and rng is not None:
             # far ground is noisy (σ ≈ coeff·d² along the ray): beyond 2.5 m the band grows as
             # the ground label's does, capped below the lowest rise (a yawed camera sees much
             # far ground; left in, it out-votes the treads in the climb-direction test)
-            dz = np.abs(pts[:, 2] - gz)
+            dz = np.abs(cols[2] - np.float32(gz))
             not_ground = dz > 0.02
-            far = np.flatnonzero(not_ground & (d2[idx] > 2.5**2) & (dz < 0.06))
-            kd = 2.5 * cfg.depth_noise_coeff * np.sqrt(d2[idx[far]])
-            not_ground[far] = dz[far] > 0.02 + kd * np.abs(delta[far, 2])
+            far = np.flatnonzero(not_ground & (d2 > 2.5**2) & (dz < 0.06))
+            kd = 2.5 * cfg.depth_noise_coeff * rng[far]
+            not_ground[far] = dz[far] > 0.02 + kd * np.abs(dcols[2, far])
         else:
-            not_ground = np.abs(pts[:, 2] - gz) > 0.02
-        ds = voxel_down(pts[not_ground], cfg.stair_voxel_m)
+            not_ground = np.abs(cols[2] - np.float32(gz)) > 0.02
+        ds = voxel_down(pts_all[idx[not_ground]], cfg.stair_voxel_m)
         nrm = normals(ds, cfg.normal_radius_m, max_nn=10, viewpoint=sensor)
         timing["preprocess"] = 1e3 * (time.perf_counter() - t)
         t = time.perf_counter()
-        bottom = bottom_slope(pts, pose) if pose_ok else None
+        bottom = bottom_slope(pts_all[idx[::16]], pose, stride=1) if pose_ok else None
         meas = detect_staircase(ds, nrm, pose if pose_ok else None, cfg, self.estimator.prior(), gz, bottom)
         stair = self.estimator.update(meas) if meas is not None else self.estimator.staircase()
         if meas is None:
@@ -144,11 +152,11 @@ class Perception:
         if gz is None and meas is not None:
             gz = meas.ground_z
         labels = np.full(len(pts_all), PointLabel.INVALID, dtype=np.int8)
-        lab_valid = label_valid(pts, delta, stair, gz, cfg)
+        lab_valid = label_columns(cols, dcols, rng, stair, gz, cfg)
         labels[idx] = lab_valid
         timing["stairs"] = 1e3 * (time.perf_counter() - t)
         t = time.perf_counter()
-        other = pts[lab_valid == PointLabel.OTHER]
+        other = pts_all[idx[lab_valid == PointLabel.OTHER]]
         clusters, stats = segment_clutter(
             other,
             stair,
@@ -164,7 +172,8 @@ class Perception:
             done = []
             for i, c in enumerate(clusters):
                 if not c.static:
-                    prims = movable_primitives(c.box, stair, c.step_index, boxes[:i] + boxes[i + 1 :], cfg)
+                    others = boxes[:i] + boxes[i + 1 :]
+                    prims = movable_primitives(c.box, stair, c.step_index, others, cfg, sensor)
                     c = Cluster(c.points, c.box, c.step_index, c.static, c.reason, prims)
                 done.append(c)
             clusters = done

@@ -26,17 +26,48 @@ def _stair_rect(box: OrientedBox, stair: Staircase) -> tuple[float, float, float
     return float(c[0]), float(c[1]), a * ca + b * sa, a * sa + b * ca
 
 
+def hidden_side_slack(
+    box: OrientedBox, stair: Staircase, sensor_xyz: FloatArray | None, cap_m: float
+) -> tuple[float, float]:
+    """How far the real object may reach past its estimated box on its −y and +y sides (stair frame).
+
+    The box comes from the visible surface. A lateral face turned away from the camera is not
+    seen: the silhouette is the front edge, and behind it the object may fill the camera's
+    shadow, a wedge that widens by depth·|Δy_camera| / Δx_camera towards the box's back
+    (irregular objects such as rocks reach out at a hidden back corner). A face the camera
+    sees gets no slack. Capped at ``cap_m``; zero without a sensor position.
+    """
+    if sensor_xyz is None:
+        return 0.0, 0.0
+    cx, cy, ha, hb = _stair_rect(box, stair)
+    cam = (np.asarray(sensor_xyz, dtype=np.float64)[:2] - stair.origin[:2]) @ rot2(stair.yaw)
+    dx = max(cx - ha - float(cam[0]), 0.05)  # camera in front of the box's front face
+    depth = 2 * ha
+    lo = depth * max(float(cam[1]) - (cy - hb), 0.0) / dx  # −y face hidden when the camera is at +y of it
+    hi = depth * max((cy + hb) - float(cam[1]), 0.0) / dx
+    return min(lo, cap_m), min(hi, cap_m)
+
+
 def movable_primitives(
-    box: OrientedBox, stair: Staircase, step_index: int, others: Sequence[OrientedBox], cfg: PerceptionConfig
+    box: OrientedBox,
+    stair: Staircase,
+    step_index: int,
+    others: Sequence[OrientedBox],
+    cfg: PerceptionConfig,
+    sensor_xyz: FloatArray | None = None,
 ) -> tuple[MovablePrimitive, ...]:
     """Push-left and push-right primitives of ``box`` resting on tread ``step_index``.
 
     The path starts at the box's pose and is traced by translations of ``primitive_step_m``
-    along stair ±y. It ends at the last pose before (1) the box would intersect a wall or
-    another object grown by ``primitive_clearance_m`` (stair structure it already touches does
-    not count) or (2) a bottom vertex
-    would leave the navigable surface (the tread's lateral extent; the ground off the stair).
-    The contact point is the centre of the face farthest from the motion.
+    along stair ±y. It ends at the last pose before (1) the box would come within the safety
+    margin of a wall or another object (stair structure it already touches does not count) or
+    (2) a bottom vertex would leave the navigable surface (the tread's lateral extent; the
+    ground off the stair). The contact point is the centre of the face farthest from the motion.
+
+    Safety margin to another object: ``primitive_clearance_m`` (the bottom band that the
+    labeller gives to the tread and the percentile trim hide a few cm of sloped sides) plus,
+    with ``sensor_xyz``, the camera-shadow slack of both boxes' faces that meet
+    (:func:`hidden_side_slack`): estimated boxes cover only what the camera sees.
     """
     cx, cy, ha, hb = _stair_rect(box, stair)
     k = step_index
@@ -45,7 +76,9 @@ def movable_primitives(
     cy -= stair.y_center_m
     n = math.ceil(cfg.primitive_max_length_m / cfg.primitive_step_m)
     d = np.arange(1, n + 1) * cfg.primitive_step_m
-    rects = []
+    cap = cfg.primitive_hidden_slack_max_m
+    own_lo, own_hi = hidden_side_slack(box, stair, sensor_xyz, cap)
+    rects: list[tuple[float, float]] = []  # (centre y, grown half width) per obstacle in the lane
     for o in others:
         ox, oy, oa, ob = _stair_rect(o, stair)
         oy -= stair.y_center_m
@@ -53,9 +86,12 @@ def movable_primitives(
             continue  # no height overlap: the box passes over/under it
         if abs(ox - cx) >= oa + ha - EPS:
             continue  # not in the box's lane along the step
-        ob_grown = ob + cfg.primitive_clearance_m
+        o_lo, o_hi = hidden_side_slack(o, stair, sensor_xyz, cap)
+        # an obstacle at +y meets the box's +y face with its −y face, and vice versa
+        slack = o_lo + own_hi if oy > cy else o_hi + own_lo
+        ob_grown = ob + cfg.primitive_clearance_m + slack
         if abs(oy - cy) < ob_grown + hb - EPS:
-            ob_grown = abs(oy - cy) - hb  # closer than the clearance already: only no overlap
+            ob_grown = abs(oy - cy) - hb  # closer than the margin already: only no overlap
             if ob_grown <= EPS:
                 continue  # already overlapping at the start (bad estimate): ignore it
         rects.append((oy, ob_grown))
@@ -83,7 +119,7 @@ def movable_primitives(
         reason = (PrimitiveEnd.COLLISION if collide[j] else PrimitiveEnd.EDGE) if j < n else PrimitiveEnd.MAX_LENGTH
         vec = lat * sgn
         steps = np.concatenate([[0.0], d[:j]])
-        path = tuple(box.translated(vec * s) for s in steps)
+        path = box.translated_many(steps[:, None] * vec)
         start = box.center - vec * hb
         out.append(MovablePrimitive(direction=direction, direction_vec=vec, start=start, path=path, end_reason=reason))
     return tuple(out)

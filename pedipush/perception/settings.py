@@ -43,8 +43,11 @@ class PerceptionConfig(BaseModel):
     # movable primitives
     primitive_step_m: Pos = 0.01
     primitive_max_length_m: Pos = 2.5
-    #: other objects are grown by this much: their boxes come from partial views
-    primitive_clearance_m: Annotated[float, Field(ge=0)] = 0.02
+    #: other objects are grown by this much: their boxes come from partial views (the bottom
+    #: band labelled tread hides a sloped side's foot, and the 1st-percentile extents trim)
+    primitive_clearance_m: Annotated[float, Field(ge=0)] = 0.03
+    #: most a face turned away from the camera may hide (see ``primitives.hidden_side_slack``)
+    primitive_hidden_slack_max_m: Annotated[float, Field(ge=0)] = 0.08
     # fusion
     fuse_reset_distance_m: Pos = 0.4  # a detection this far from the estimate restarts it
     fuse_reset_yaw_rad: Pos = 0.25

@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pedipush.perception.settings import PerceptionConfig
-from pedipush.perception.stairs import SideObservation, StairMeasurement, _peaks
+from pedipush.perception.stairs import SideObservation, StairMeasurement, _peaks, median1d, percentile1d
 from pedipush.world.geometry import FloatArray
 
 log = logging.getLogger(__name__)
@@ -38,15 +38,16 @@ def _z_extent(v: FloatArray, z: FloatArray, bin_m: float = 0.1) -> tuple[float, 
     b = ((v - v.min()) / bin_m).astype(np.int64)
     order = np.lexsort((z, b))
     bs, zs = b[order], z[order]
-    starts = np.flatnonzero(np.r_[True, bs[1:] != bs[:-1]])
-    counts = np.diff(np.r_[starts, len(bs)])
+    starts = np.concatenate(([0], np.flatnonzero(bs[1:] != bs[:-1]) + 1))
+    counts = np.diff(np.append(starts, len(bs)))
     ok = counts >= 5
     if not ok.any():
-        return float(np.percentile(z, 4)), float(np.percentile(z, 96))
+        z4, z96 = percentile1d(z, (4, 96))
+        return z4, z96
     st, n = starts[ok], counts[ok]
     lo = zs[st + np.floor(0.04 * (n - 1)).astype(np.int64)]
     hi = zs[st + np.ceil(0.96 * (n - 1)).astype(np.int64)]
-    return float(np.median(lo)), float(np.median(hi))
+    return median1d(lo), median1d(hi)
 
 
 def _risers(
@@ -69,10 +70,10 @@ def _risers(
         sel = np.flatnonzero(np.abs(uc - pu) < 0.035)
         if len(sel) < 8:
             continue
-        sig = float(np.median(sigma[ci[sel]])) if sigma is not None else 0.0
+        sig = median1d(sigma[ci[sel]]) if sigma is not None else 0.0
         half = max(0.035, 2.5 * sig)
         for _ in range(3):
-            pu = float(np.median(uc[sel]))
+            pu = median1d(uc[sel])
             sel2 = np.flatnonzero(np.abs(uc - pu) < half)
             if len(sel2) < 8:
                 break
@@ -80,11 +81,12 @@ def _risers(
         m = ci[sel]
         vv, zz = v[m], z[m]
         z_lo, z_hi = _z_extent(vv, zz)
+        v_lo, v_hi = percentile1d(vv, (1, 99))
         out.append(
             _Riser(
-                float(np.median(u[m])),
-                float(np.percentile(vv, 1)),
-                float(np.percentile(vv, 99)),
+                median1d(u[m]),
+                v_lo,
+                v_hi,
                 z_lo,
                 z_hi,
                 m,
@@ -229,8 +231,8 @@ def fit_profile(
         risers = _risers(u, v, z, vert_m & (np.abs(nu) > 0.85), cfg, sigma)
         if len(risers) < 1:
             break
-        du = np.concatenate([u[r.idx] - np.median(u[r.idx]) for r in risers])
-        dv = np.concatenate([v[r.idx] - np.median(v[r.idx]) for r in risers])
+        du = np.concatenate([u[r.idx] - median1d(u[r.idx]) for r in risers])
+        dv = np.concatenate([v[r.idx] - median1d(v[r.idx]) for r in risers])
         keep = np.abs(du) < 0.03
         if keep.sum() < 10:
             break
@@ -248,7 +250,7 @@ def fit_profile(
     levels: list[tuple[float, int]] = []
     for pz in _peaks(z[horiz_m], 0.01, cfg.min_tread_points, 0.06):
         m = horiz_m & (np.abs(z - pz) < 0.02)
-        levels.append((float(np.median(z[m])), int(m.sum())))
+        levels.append((median1d(z[m]), int(m.sum())))
     levels.sort()
     if ground_z is not None:
         z0 = float(ground_z)

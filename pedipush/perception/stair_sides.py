@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pedipush.perception.settings import PerceptionConfig
-from pedipush.perception.stairs import SideObservation, StairMeasurement
+from pedipush.perception.stairs import SideObservation, StairMeasurement, median1d, percentile1d
 from pedipush.world.geometry import FloatArray
 
 log = logging.getLogger(__name__)
@@ -37,23 +37,24 @@ def _wall(
     if m.sum() < 15:
         return None
     hz = z[m] - tread_z[m]
-    if np.percentile(hz, 95) < cfg.wall_min_height_m or np.ptp(u[m]) < 0.4:
-        log.debug("wall side %+d: height %.2f, length %.2f", side, np.percentile(hz, 95), np.ptp(u[m]))
+    h95 = percentile1d(hz, (95,))[0]
+    if h95 < cfg.wall_min_height_m or np.ptp(u[m]) < 0.4:
+        log.debug("wall side %+d: height %.2f, length %.2f", side, h95, np.ptp(u[m]))
         return None
-    return float(np.median(v[m]))
+    return median1d(v[m])
 
 
 def _extent(vv: FloatArray, bin_m: float = 0.02) -> tuple[float, float]:
     """Lateral ends of one step's points: the outermost 2 cm bins holding half of the median
     occupied bin's count, extended by the next bin's fill (a percentile of the points follows
     the mixed pixels a tread's silhouette throws a few cm past its edge)."""
-    lo, hi = float(np.percentile(vv, 0.5)), float(np.percentile(vv, 99.5))
+    lo, hi = percentile1d(vv, (0.5, 99.5))
     v0 = float(vv.min())
     h = np.bincount(((vv - v0) / bin_m).astype(np.int64)).astype(float)
     occ = h[h > 0]
     if len(occ) < 10:
         return lo, hi
-    ref = float(np.median(occ))
+    ref = median1d(occ)
     dense = np.flatnonzero(h >= 0.5 * ref)
     a, b = int(dense[0]), int(dense[-1])
     e_lo = v0 + a * bin_m - (bin_m * min(h[a - 1] / ref, 1.0) if a > 0 else 0.0)
@@ -84,7 +85,7 @@ def _top_step(
     if sensor_pose is not None:
         d = float(np.median(np.linalg.norm(pts[m] - sensor_pose[:3, 3], axis=1)))
         sig = cfg.depth_noise_coeff * d * d
-    x98 = float(np.percentile(x[m], 98))
+    x98 = percentile1d(x[m], (98,))[0]
     log.debug("top step %d: tread reaches %.3f, back edge %.3f, sigma %.3f", n, x98, n * run, sig)
     return n if x98 > n * run + 0.1 + 2.5 * sig else None
 

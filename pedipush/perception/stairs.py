@@ -47,6 +47,35 @@ class StairMeasurement:
     sigma: dict[str, float] = field(default_factory=dict)  # 1σ of yaw, rise, run, origin, width
 
 
+def median1d(a: FloatArray) -> float:
+    """``np.median`` of a 1-D NaN-free array (the same value) without its per-call overhead."""
+    n = len(a)
+    if n == 0:
+        return math.nan
+    k = n // 2
+    if n % 2:
+        return float(np.partition(a, k)[k])
+    part = np.partition(a, (k - 1, k))
+    return float((part[k - 1] + part[k]) / 2)
+
+
+def percentile1d(a: FloatArray, qs: tuple[float, ...]) -> list[float]:
+    """``np.percentile(a, qs)`` (linear method) of a 1-D NaN-free array, one partition, no overhead."""
+    n = len(a)
+    if n == 0:
+        return [math.nan] * len(qs)
+    vi = [(n - 1) * (q / 100) for q in qs]
+    lo = [math.floor(v) for v in vi]
+    hi = [min(k + 1, n - 1) for k in lo]
+    part = np.partition(a, sorted(set(lo + hi)))
+    out = []
+    for v, k, k1 in zip(vi, lo, hi, strict=True):
+        t = v - k
+        va, vb = float(part[k]), float(part[k1])
+        out.append(vb - (vb - va) * (1 - t) if t >= 0.5 else va + (vb - va) * t)
+    return out
+
+
 def _peaks(
     values: FloatArray, bin_m: float, min_count: float, min_sep_m: float, weights: FloatArray | None = None
 ) -> list[float]:

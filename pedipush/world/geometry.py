@@ -78,7 +78,23 @@ class OrientedBox:
         )
 
     def translated(self, delta: npt.ArrayLike) -> OrientedBox:
-        return OrientedBox(self.center + np.asarray(delta, dtype=np.float64), self.size, self.yaw)
+        return self.translated_many(np.asarray(delta, dtype=np.float64)[None])[0]
+
+    def translated_many(self, deltas: npt.ArrayLike) -> tuple[OrientedBox, ...]:
+        """This box moved by each row of ``deltas`` (K, 3); size and yaw are shared (read-only),
+        so only the new centres are checked."""
+        centers = self.center + np.asarray(deltas, dtype=np.float64)
+        if centers.ndim != 2 or centers.shape[1] != 3 or not np.isfinite(centers).all():
+            raise ValueError(f"translations must be finite (K, 3) rows, got shape {centers.shape}")
+        centers.setflags(write=False)
+        out = []
+        for c in centers:
+            box = object.__new__(OrientedBox)
+            object.__setattr__(box, "center", c)
+            object.__setattr__(box, "size", self.size)
+            object.__setattr__(box, "yaw", self.yaw)
+            out.append(box)
+        return tuple(out)
 
     def contains(self, points: npt.ArrayLike, margin_m: float = 0.0) -> npt.NDArray[np.bool_]:
         """Mask of points (N, 3) inside the box grown by ``margin_m``."""

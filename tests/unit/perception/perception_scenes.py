@@ -134,6 +134,7 @@ class LayoutResult:
     leg_objects: int = 0
     edge_errs: tuple[float, ...] = ()  # primitive end vs true edge / wall
     block_errs: tuple[float, ...] = ()  # primitive stopped by another object: gap to its true face
+    block_dims_errs: tuple[float, ...] = ()  # the same gap to the face of its nominal ``dims`` box
     timing_ms: float = math.nan
 
 
@@ -185,7 +186,8 @@ def evaluate(seed: int, perception_cfg: object | None = None) -> LayoutResult:
                 best_of[o.index] = (d, ci)
     cluster_of = {ci: oi for oi, (_, ci) in best_of.items()}
     matched = set(best_of)
-    cerrs, edge, block = [], [], []
+    cerrs, edge, block, block_dims = [], [], [], []
+    real = {o.index: truth_st.to_stair(object_vertices(r, o.index)) for o in r.truth.objects}
     for ci, c in enumerate(res.clusters):
         if ci not in cluster_of:
             if _segment_distance(c.box.center, r.robot_points) < 0.25:
@@ -199,9 +201,10 @@ def evaluate(seed: int, perception_cfg: object | None = None) -> LayoutResult:
             sgn = 1.0 if p.direction.value == "left" else -1.0
             e = truth_st.to_stair([p.end_box.center])[0]
             face = e[1] + sgn * p.end_box.size[1] / 2
-            blocker = _nearest_other(r, best, e, sgn, truth_st)
+            blocker = _nearest_other(r, best, e, sgn, real)
             if p.end_reason.value == "collision" and blocker is not None:
-                block.append(sgn * (blocker - face))  # > 0: stopped before the true face
+                block.append(sgn * (blocker[0] - face))  # > 0: stopped before the true face
+                block_dims.append(sgn * (blocker[1] - face))
             elif p.end_reason.value != "max_length":
                 edge.append(abs(face - sgn * s.width_m / 2))
     for o in r.truth.objects:
@@ -210,7 +213,31 @@ def evaluate(seed: int, perception_cfg: object | None = None) -> LayoutResult:
             out.n_eligible += 1
             out.n_found += int(o.index in matched)
     out.center_errs, out.edge_errs, out.block_errs = tuple(cerrs), tuple(edge), tuple(block)
+    out.block_dims_errs = tuple(block_dims)
     return out
+
+
+def object_vertices(r: Rendered, index: int) -> np.ndarray:
+    """(K, 3) odom points spanning the object's real geometry as built (box corners, cylinder
+    rims, mesh vertices): a rock is a hull of corners pulled inwards, smaller than its ``dims``."""
+    m, d = r.built.model, r.built.data
+    body = m.body(names.object_body(index)).id
+    out = []
+    for g in np.flatnonzero(m.geom_bodyid == body):
+        rot, pos, size = d.geom_xmat[g].reshape(3, 3), d.geom_xpos[g], m.geom_size[g]
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
+            a = m.mesh_vertadr[m.geom_dataid[g]]
+            local = m.mesh_vert[a : a + m.mesh_vertnum[m.geom_dataid[g]]]
+        elif m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            t = np.linspace(0, 2 * math.pi, 72, endpoint=False)
+            ring = np.column_stack([size[0] * np.cos(t), size[0] * np.sin(t)])
+            local = np.vstack([np.column_stack([ring, np.full(72, h)]) for h in (-size[1], size[1])])
+        elif m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+            local = np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)]) * size[:3]
+        else:
+            raise ValueError(f"object {index}: unexpected geom type {m.geom_type[g]}")
+        out.append(local @ rot.T + pos)
+    return np.vstack(out)
 
 
 def _walled(s: object, sgn: float) -> bool:
@@ -218,24 +245,28 @@ def _walled(s: object, sgn: float) -> bool:
     return bool(sides.wall_left if sgn > 0 else sides.wall_right)
 
 
-def _nearest_other(r: Rendered, index: int, e: np.ndarray, sgn: float, st: object) -> float | None:
-    """True near face (stair y) of the closest object ahead of ``e`` in the push direction, in the
-    same lane (overlapping along the stair) and on the same tread."""
+def _nearest_other(
+    r: Rendered, index: int, e: np.ndarray, sgn: float, real: dict[int, np.ndarray]
+) -> tuple[float, float] | None:
+    """Near face (stair y) of the closest object ahead of ``e`` in the push direction, on the same
+    tread and in the same lane (overlapping along the stair), from the objects' real geometry
+    (``real``: stair-frame vertices per object; :func:`object_vertices`). Returns (real face,
+    face of its nominal ``dims`` box); a rock's hull lies inside its ``dims``."""
     me = r.truth.objects[index]
-    mc = st.to_stair([me.center0])[0]  # type: ignore[attr-defined]
+    mx = real[index][:, 0]
     best = None
     for o in r.truth.objects:
         if o.index == index or o.step != me.step:
             continue
-        c = st.to_stair([o.center0])[0]  # type: ignore[attr-defined]
-        dy = o.yaw0 - st.yaw  # type: ignore[attr-defined]
-        half_y = 0.5 * (abs(o.dims[0] * math.sin(dy)) + abs(o.dims[1] * math.cos(dy)))
-        half_x = 0.5 * (abs(o.dims[0] * math.cos(dy)) + abs(o.dims[1] * math.sin(dy)))
-        if abs(c[0] - mc[0]) > half_x + me.dims[0] / 2:
+        ox, oy = real[o.index][:, 0], real[o.index][:, 1]
+        if ox.max() < mx.min() or ox.min() > mx.max():
             continue
-        near = c[1] - sgn * half_y
-        if sgn * (near - e[1]) > 0 and (best is None or sgn * (near - best) < 0):
-            best = near
+        near = float(oy.min() if sgn > 0 else oy.max())
+        if sgn * (near - e[1]) > 0 and (best is None or sgn * (near - best[0]) < 0):
+            dy = o.yaw0 - r.truth.staircase.yaw
+            half_y = 0.5 * (abs(o.dims[0] * math.sin(dy)) + abs(o.dims[1] * math.cos(dy)))
+            dims_near = float(r.truth.staircase.to_stair([o.center0])[0][1] - sgn * half_y)
+            best = (near, dims_near)
     return best
 
 
@@ -286,5 +317,6 @@ def summary(results: list[LayoutResult]) -> dict[str, float]:
         "block_min_cm": 100 * min(blocks, default=math.nan),
         "block_max_cm": 100 * max(blocks, default=math.nan),
         "block_n": float(len(blocks)),
+        "block_dims_min_cm": 100 * min((e for x in det for e in x.block_dims_errs), default=math.nan),
         "time_p50_ms": pct([x.timing_ms for x in results], 50),
     }

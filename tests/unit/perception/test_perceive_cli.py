@@ -89,3 +89,13 @@ def test_scene_render(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     assert "timing_ms" in json.loads(res.stdout)
     assert runner.invoke(app, ["perceive", "--scene", str(scene), "--at", "1,2"]).exit_code == 2
+
+
+def test_bench_perception_reports_wall_and_cpu_time() -> None:
+    res = runner.invoke(app, ["bench", "perception", "--frames", "3", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["frames"] == 3 and out["points_per_frame"] > 100_000  # a 640×360 frame
+    assert set(out["stages_p50_ms"]) == {"preprocess", "stairs", "clutter", "primitives"}
+    assert 0 < out["cpu_p50_ms"] <= out["cpu_p99_ms"] and 0 < out["total_p50_ms"] <= out["total_p99_ms"]
+    assert out["objects_per_frame"] == 2  # walled-box-can: the box and the can

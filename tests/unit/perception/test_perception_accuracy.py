@@ -34,7 +34,8 @@ def _report(name: str, s: dict[str, float]) -> None:
     )
     print(
         f"  primitives blocked by another object: {s['block_n']:.0f}, gap to its true face "
-        f"{s['block_min_cm']:.2f}..{s['block_max_cm']:.2f} cm (> 0: stopped before it)"
+        f"{s['block_min_cm']:.2f}..{s['block_max_cm']:.2f} cm (> 0: stopped before it); to its nominal "
+        f"dims box (a rock's hull lies inside) min {s['block_dims_min_cm']:.2f} cm"
     )
     print(f"  perception time p50 {s['time_p50_ms']:.1f} ms (shared CPU)")
 
@@ -55,7 +56,8 @@ def _check(s: dict[str, float], center_p95_cm: float = 6.0) -> None:
     assert s["edge_max_cm"] <= 3.0  # every primitive end within 3 cm of the true edge / wall
     assert s["recall"] >= 0.98
     assert s["false_frames"] <= 0.02
-    assert s["block_n"] == 0 or s["block_min_cm"] > -3.0  # target > 0; measured -1.4 cm (partial views)
+    # the end box never overlaps the blocker's true box (its real geometry's extent)
+    assert s["block_n"] == 0 or s["block_min_cm"] > 0.0
 
 
 def test_accuracy_12_layouts() -> None:
@@ -119,7 +121,38 @@ def test_blocked_primitive_stops_before_the_second_object() -> None:
     crate_face = st.to_stair([crate.center0])[0][1] + crate.dims[1] / 2
     print(f"\nblocked push: ends {100 * (face - crate_face):.1f} cm before the crate's true face")
     assert right.end_reason is PrimitiveEnd.COLLISION
-    assert -0.01 <= face - crate_face <= 0.05
+    assert 0.0 < face - crate_face <= 0.05  # the end box never overlaps the crate
+
+
+def test_push_towards_a_rock_whose_facing_side_is_hidden() -> None:
+    """Layout 76: a can is pushed left towards a rock whose right side faces away from the
+    camera; the rock's real hull reaches 6 cm past its visible silhouette at a hidden back
+    corner. The camera-shadow slack stops the push before the real rock; the clearance alone
+    would not."""
+    from perception_scenes import object_vertices
+
+    from pedipush.perception.primitives import movable_primitives
+    from pedipush.world import PrimitiveEnd, PushDirection
+
+    r = render(random_scene(76), 76)
+    res = Perception().process(r.frame, r.robot_points)
+    st, truth = res.staircase, r.truth.staircase
+    assert st is not None
+    kinds = [o.kind.value for o in r.truth.objects]
+    can, rock = r.truth.objects[kinds.index("can")], r.truth.objects[kinds.index("rock")]
+    c = min(res.clusters, key=lambda c: float(np.linalg.norm(c.box.center[:2] - can.center0[:2])))
+    rock_face = float(truth.to_stair(object_vertices(r, rock.index))[:, 1].min())
+    others = [o.box for o in res.clusters if o is not c]
+
+    def gap(sensor: np.ndarray | None) -> float:
+        prims = movable_primitives(c.box, st, c.step_index, others, Perception().cfg, sensor)
+        left = next(p for p in prims if p.direction is PushDirection.LEFT)
+        assert left.end_reason is PrimitiveEnd.COLLISION
+        return rock_face - (truth.to_stair([left.end_box.center])[0][1] + left.end_box.size[1] / 2)
+
+    with_view, without = gap(r.frame.sensor_pose[:3, 3]), gap(None)
+    print(f"\nhidden rock side: push ends {100 * with_view:.1f} cm before the real rock ({100 * without:.1f} without)")
+    assert with_view > 0.0 and without < 0.0
 
 
 def test_fusion_over_an_approach() -> None:

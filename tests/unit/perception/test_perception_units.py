@@ -12,7 +12,7 @@ from hal.types import PointCloudFrame
 from pedipush.perception.clutter import robot_distance, segment_clutter, stair_aligned_box
 from pedipush.perception.labels import PointLabel
 from pedipush.perception.pipeline import Perception, update_world
-from pedipush.perception.primitives import movable_primitives
+from pedipush.perception.primitives import hidden_side_slack, movable_primitives
 from pedipush.perception.settings import PerceptionConfig
 from pedipush.world import Movability, PrimitiveEnd, PushDirection, WorldModel
 
@@ -142,6 +142,34 @@ def test_primitives_open_edge_wall_and_blocker() -> None:
     other_tread = box_on(st, 2, -0.4, (0.15, 0.1, 0.1))  # not in the box's lane
     free = {p.direction: p for p in movable_primitives(box, st, 1, (other_tread,), CFG)}[PushDirection.RIGHT]
     assert free.end_reason is PrimitiveEnd.EDGE
+
+
+def test_hidden_face_widens_the_blockers_margin() -> None:
+    """A face turned away from the camera may hide the object's real extent behind the
+    silhouette: the push stops that much earlier; faces the camera sees get no slack."""
+    st = staircase(walls=(False, False), width=1.4)
+    box = box_on(st, 1, 0.35, (0.2, 0.2, 0.2))  # faces y = 0.25 / 0.45, pushed right
+    blocker = box_on(st, 1, 0.0, (0.2, 0.2, 0.1))  # faces y = ±0.1
+    cap = CFG.primitive_hidden_slack_max_m
+    cam_mid = st.to_odom([[-1.2, 0.18, 0.5]])[0]  # between them: both meeting faces are seen
+    cam_right = st.to_odom([[-1.2, -0.6, 0.5]])[0]  # the blocker's +y face is hidden
+    assert hidden_side_slack(blocker, st, cam_mid, cap)[1] == 0.0
+    assert hidden_side_slack(box, st, cam_mid, cap)[0] == 0.0
+    lo, hi = hidden_side_slack(blocker, st, cam_right, cap)
+    assert lo == 0.0 and hi == pytest.approx(min(0.2 * (0.1 + 0.6) / 1.2, cap))  # depth·Δy / Δx
+    assert hidden_side_slack(box, st, cam_right, cap)[0] == 0.0
+
+    def stop(cam: np.ndarray | None) -> float:
+        prims = {p.direction: p for p in movable_primitives(box, st, 1, (blocker,), CFG, cam)}
+        p = prims[PushDirection.RIGHT]
+        assert p.end_reason is PrimitiveEnd.COLLISION
+        return float(st.to_stair([p.end_box.center])[0][1] - 0.1)  # the pushed box's leading face
+
+    seen, hidden = stop(cam_mid), stop(cam_right)
+    assert seen == pytest.approx(stop(None), abs=1e-9)
+    assert 0.1 + CFG.primitive_clearance_m - 1e-6 <= seen <= 0.11 + CFG.primitive_clearance_m
+    margin = CFG.primitive_clearance_m + hi
+    assert 0.1 + margin - 1e-6 <= hidden <= 0.11 + margin
 
 
 def test_stair_aligned_box_without_stair_uses_ground() -> None:
