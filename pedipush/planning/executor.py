@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import enum
 import logging
-import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import replace
 
 import numpy as np
 
 from hal.protocols import Robot
-from hal.types import WalkGoal, WalkState, WalkStatus
+from pedipush.planning.executor_motion import MotionPhases, StallWatch, WalkRoute, approach_route, step_back_pose
 from pedipush.planning.executor_ports import (
     SE2,
     ControlFeedback,
@@ -23,61 +21,17 @@ from pedipush.planning.executor_ports import (
     SegmentPlanner,
     TrackerPort,
 )
+from pedipush.planning.executor_types import Phase, TaskOutcome, TaskRecord, Transition
 from pedipush.planning.settings_executor import ExecutorSettings
-from pedipush.planning.task_plan import PushTask, TaskPlan
+from pedipush.planning.task_plan import PushTask, TaskPlan, climb_corridor
+from pedipush.world.geometry import OrientedBox
 from pedipush.world.model import WorldModel
 from pedipush.world.objects import Movability, MovablePrimitive, ObjectStatus
 
 log = logging.getLogger(__name__)
 
 
-class Phase(str, enum.Enum):
-    START = "start"
-    NEXT_TASK = "next_task"
-    PLAN_SEGMENT = "plan_segment"
-    ALIGN = "align"
-    TRIPOD_ENTER = "tripod_enter"
-    APPROACH = "approach"
-    PUSH = "push"
-    RETREAT = "retreat"
-    STAND_DOWN = "stand_down"
-    OBSERVE = "observe"
-    REOBSERVE = "reobserve"
-    EVALUATE = "evaluate"
-    CLIMB = "climb"
-    DONE = "done"
-    FAILED = "failed"
-
-
-class TaskOutcome(str, enum.Enum):
-    CLEARED = "cleared"
-    MARKED_STATIC = "marked_static"
-    LOST = "lost"
-    NOT_CLEARED = "not_cleared"
-
-
-@dataclass
-class TaskRecord:
-    """What happened to one task; ``prediction_errors_m`` per push (predicted vs next visual)."""
-
-    task: PushTask
-    outcome: TaskOutcome | None = None
-    reason: str = ""
-    pushes: int = 0
-    retries: int = 0
-    prediction_errors_m: list[float] = field(default_factory=list)
-
-
-@dataclass(frozen=True)
-class Transition:
-    t_s: float
-    source: Phase
-    target: Phase
-    reason: str
-    object_id: int | None
-
-
-class TaskPlanExecutor:
+class TaskPlanExecutor(MotionPhases):
     """Runs a TaskPlan: align → select leg → plan foot path → push with contact monitoring →
     retreat → visual update → compare with the primitive's expected end → retry / next segment.
 
@@ -114,16 +68,15 @@ class TaskPlanExecutor:
         self._seg: SegmentPlan | None = None
         self._phase_t0 = 0.0
         self._now = 0.0
-        self._stall_anchor: tuple[float, np.ndarray] | None = None
+        self._stall = StallWatch(settings.stall_eps_m)
         self._visual_count0 = 0
         self._predicted_center: np.ndarray | None = None
         self._reobserved = False
         self._observe_after_s = 0.0
-        self._walk_id = 0
-        self._route: list[SE2] = []
-        self._walk_timeout_s = 0.0
+        self._walker = WalkRoute()
         self._retreat: FootTrajectory | None = None
         self._push_open = False
+        self._box_at_push: OrientedBox | None = None
 
     # ------------------------------------------------------------------ public
     @property
@@ -164,10 +117,6 @@ class TaskPlanExecutor:
         self.phase = phase
         self._phase_t0 = self._now
 
-    @property
-    def _elapsed(self) -> float:
-        return self._now - self._phase_t0
-
     def _abort_run(self, reason: str) -> None:
         self.failure = reason
         self.request = ControlRequest(ControlMode.STAND)
@@ -204,48 +153,6 @@ class TaskPlanExecutor:
         box = obj.predicted_box or obj.box  # a prediction not yet confirmed is the newest estimate
         return float(np.dot(box.center - self._prim.path[0].center, self._prim.direction_vec))
 
-    def _walk(self, x: float, y: float, yaw: float, timeout_s: float) -> None:
-        """Ask the control task to walk (it owns every command to the robot)."""
-        self._route = []
-        self._walk_leg(SE2(x, y, yaw), timeout_s)
-
-    def _walk_route(self, route: list[SE2], timeout_s: float) -> None:
-        """Walk through ``route`` (each leg a straight SE2 walk of the robot's own locomotion)."""
-        self._route = list(route[1:])
-        self._walk_leg(route[0], timeout_s)
-
-    def _walk_leg(self, goal: SE2, timeout_s: float) -> None:
-        self._walk_id += 1
-        self._walk_timeout_s = timeout_s
-        wg = WalkGoal(goal.x, goal.y, goal.yaw, stairs_mode=True, timeout_s=timeout_s)
-        self.request = ControlRequest(ControlMode.WALK, walk_goal=wg, walk_id=self._walk_id)
-
-    def _walk_status(self) -> WalkStatus:
-        """Status of the latest walk (route): RUNNING until its last leg is reported done."""
-        if self.feedback.walk_id != self._walk_id:
-            return WalkStatus(WalkState.RUNNING, "starting")
-        status = self.feedback.walk_status
-        if status.state is WalkState.DONE and self._route:
-            self._walk_leg(self._route.pop(0), self._walk_timeout_s)
-            self._phase_t0 = self._now  # each leg gets the full timeout
-            return WalkStatus(WalkState.RUNNING, "next leg")
-        return status
-
-    def _approach_route(self, goal: SE2) -> list[SE2]:
-        """Moving between stances near the stairs: back off to the line in front of the first
-        riser, move sideways there, then step in (a straight walk would sweep the body through
-        objects on the lower treads)."""
-        stairs, pose = self.world.staircase(), self.feedback.body_pose
-        if stairs is None or pose is None:
-            return [goal]
-        line = -self.settings.approach_line_m
-        here, there = stairs.to_stair([[pose.x, pose.y, 0.0], [goal.x, goal.y, 0.0]])[:, :2]
-        if abs(here[1] - there[1]) < 0.10 or (here[0] <= line and there[0] <= line):
-            return [goal]
-        a, b = stairs.to_odom([[min(here[0], line), here[1], 0.0], [min(there[0], line), there[1], 0.0]])
-        route = [SE2(float(p[0]), float(p[1]), stairs.yaw) for p in (a, b)]
-        return [*route, goal]
-
     def _follow(self, traj_name: str) -> bool:
         """Send the current point of the segment's ``traj_name`` path; True when it has ended."""
         assert self._seg is not None
@@ -264,6 +171,14 @@ class TaskPlanExecutor:
 
     def _on_next_task(self) -> None:
         if not self._queue:
+            if self.plan is not None and self.climb_goal and self.settings.climb and self.world.staircase():
+                # the corridor as the objects lie now (pushes end short, statics were found)
+                corridor = climb_corridor(self.world, self.plan.corridor_center_y_m, self.plan.corridor_width_m)
+                if corridor is None:
+                    self._go(Phase.DONE, "plan complete; not climbing: no corridor wide enough for the robot "
+                             "passes the objects left on the treads")
+                    return
+                self.plan = replace(self.plan, corridor_center_y_m=corridor[0], corridor_width_m=corridor[1])
             climb = self.climb_goal(self.world) if self.climb_goal and self.settings.climb else []
             if not climb:
                 self._go(Phase.DONE, "plan complete")
@@ -302,36 +217,21 @@ class TaskPlanExecutor:
             self._fail_task_safely(f"no foot path: {e}")
             return
         pose = self._seg.body_pose
-        self._walk_route(self._approach_route(pose), self.settings.walk_timeout_s)
+        route = approach_route(self.world.staircase(), self.feedback.body_pose, pose, self.settings.approach_line_m)
+        self._walk_route(route, self.settings.walk_timeout_s)
         self._go(
             Phase.ALIGN,
             f"leg {self._seg.leg}, segment {self._seg.push_from_m:.2f}→"
             f"{self._seg.push_to_m:.2f} m, stance ({pose.x:.2f}, {pose.y:.2f}, {pose.yaw:.2f})",
         )
 
-    def _on_align(self) -> None:
-        status = self._walk_status()
-        if status.state is WalkState.DONE:
-            assert self._seg is not None
-            self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, self._seg.approach.at(0.0))
-            self._go(Phase.TRIPOD_ENTER, "aligned")
-        elif status.state is WalkState.FAILED:
-            self._fail_task_safely(f"walk failed: {status.reason}")
-        elif self._elapsed > self.settings.walk_timeout_s:
-            self._fail_task_safely("walk timed out")
-
-    def _on_tripod_enter(self) -> None:
-        if self.feedback.tripod_ready:
-            self._go(Phase.APPROACH, "tripod stance established")
-        elif self._elapsed > self.settings.tripod_timeout_s:
-            self._fail_task_safely("could not establish a tripod stance")
-
     def _on_approach(self) -> None:
         if self._follow("approach"):
             assert self._rec is not None and self._prim is not None
             self._rec.pushes += 1
+            self._box_at_push = self.world.get(self._rec.task.object_id).box
             self.tracker.begin_push(self._rec.task.object_id, self._prim)
-            self._stall_anchor = None
+            self._stall.reset()
             self._go(Phase.PUSH, f"at the primitive start; push attempt {self._rec.pushes}")
 
     def _on_push(self) -> None:
@@ -341,19 +241,12 @@ class TaskPlanExecutor:
         push = self._seg.push
         target = push.at(self._elapsed)
         if fb.foot_position is not None:
-            # the target never leads the measured foot by more than push_max_lead_m, and once the
-            # foot has stood still in contact for a moment only by push_hold_lead_m: against an
-            # immovable object the push force stays small (contact held) while the stall window runs
-            stuck = self._stall_anchor is not None and self._now - self._stall_anchor[0] > 0.2
-            max_lead = self.settings.push_hold_lead_m if stuck else self.settings.push_max_lead_m
-            lead = target - fb.foot_position
-            n = float(np.linalg.norm(lead))
-            if n > max_lead:
-                target = fb.foot_position + lead * (max_lead / n)
+            target = self._stall.bounded_target(self._now, target, fb.foot_position,
+                                                self.settings.push_max_lead_m, self.settings.push_hold_lead_m)
         self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, target)
         if fb.in_contact and fb.foot_position is not None:
             self.tracker.contact(oid, fb.foot_position)
-            if self._stalled(fb.foot_position):
+            if self._stall.update(self._now, fb.foot_position) >= self.settings.stall_window_s:
                 self.tracker.end_push(oid)
                 self.tracker.mark_static(oid, f"push stalled in contact for {self.settings.stall_window_s:.1f} s")
                 self._rec.outcome = TaskOutcome.MARKED_STATIC
@@ -361,27 +254,18 @@ class TaskPlanExecutor:
                 self._go(Phase.RETREAT, "stall: object marked static, aborting the push")
                 return
         else:
-            self._stall_anchor = None
+            self._stall.reset()
         if self._elapsed < push.duration_s:
             return
         reached = fb.foot_position is None or float(np.linalg.norm(push.points[-1] - fb.foot_position)) < 0.02
         # a foot held back in contact keeps pushing until it reaches the end or the stall window ends
-        holding = fb.in_contact and self._stall_anchor is not None and not reached
+        holding = fb.in_contact and self._stall.watching and not reached
         if holding and self._elapsed < push.duration_s + self.settings.stall_window_s + 1.0:
             return
         # the push stays open in the tracker until the foot is back: while the leg retreats it still
         # hides the object, and partial views would corrupt the visual update (it is taken after)
         self._push_open = True
         self._go(Phase.RETREAT, "push path complete" if reached or not holding else "push held without progress")
-
-    def _stalled(self, foot: np.ndarray) -> bool:
-        if (
-            self._stall_anchor is None
-            or np.linalg.norm(foot - self._stall_anchor[1]) > self.settings.stall_eps_m
-        ):
-            self._stall_anchor = (self._now, np.array(foot))
-            return False
-        return self._now - self._stall_anchor[0] >= self.settings.stall_window_s
 
     def _end_push(self) -> None:
         assert self._rec is not None
@@ -391,37 +275,6 @@ class TaskPlanExecutor:
         self._predicted_center = np.array((obj.predicted_box or obj.box).center)
         self._visual_count0 = self.tracker.visual_update_count(oid)
 
-    def _on_retreat(self) -> None:
-        assert self._seg is not None and self._prim is not None
-        if self._retreat is None:
-            self._retreat = self._retreat_path()
-        traj = self._retreat
-        self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, traj.at(self._elapsed))
-        if self._elapsed >= traj.duration_s:
-            self._retreat = None
-            if self._push_open:
-                self._push_open = False
-                self._end_push()
-            self.request = ControlRequest(ControlMode.STAND)
-            self._go(Phase.STAND_DOWN, "foot back at the safe stance")
-
-    def _retreat_path(self) -> FootTrajectory:
-        """The planned return path, or — when the foot is not where that path starts (held back
-        by an immovable object, or slipped) — back off along the push, lift, and return above
-        the rest foothold before touching down."""
-        assert self._seg is not None and self._prim is not None
-        planned = self._seg.retreat
-        foot = self.feedback.foot_position
-        if foot is None or float(np.linalg.norm(foot - planned.points[0])) < 0.03:
-            return planned
-        up = np.array([0.0, 0.0, 0.08])
-        back = foot - self._prim.direction_vec * 0.06
-        rest = planned.points[-1]
-        pts = np.array([foot, back, back + up, rest + up, rest])
-        seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-        times = np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / 0.15, 0.2))])
-        return FootTrajectory(times, pts)
-
     def _on_stand_down(self) -> None:
         self.request = ControlRequest(ControlMode.STAND)
         if not (self.feedback.standing or self._elapsed > self.settings.stand_timeout_s):
@@ -429,6 +282,11 @@ class TaskPlanExecutor:
         if self._rec is not None and self._rec.outcome is not None:
             # failed or stalled task: it ends here, with four feet down
             outcome, reason = self._rec.outcome, self._rec.reason
+            oid = self._rec.task.object_id
+            if outcome is TaskOutcome.MARKED_STATIC and self._box_at_push is not None and oid in self.world:
+                # it did not move: the box seen before the push stands (the views since were taken
+                # with the leg in front of it, and the push prediction does not apply)
+                self.world.update_object(oid, "static_box", box=self._box_at_push, predicted_box=None)
             self._rec.outcome = None
             self._finish_task(outcome, reason)
             return
@@ -455,7 +313,10 @@ class TaskPlanExecutor:
             self._go(Phase.EVALUATE, "visual update received")
             return
         if self._elapsed > self.settings.observe_timeout_s:
-            pose = None if self._reobserved else (self.tracker.reobservation_pose(oid) or self._step_back())
+            pose = None if self._reobserved else (
+                self.tracker.reobservation_pose(oid)
+                or step_back_pose(self.feedback.body_pose, self.world.staircase(), self.settings.step_back_m)
+            )
             if pose is not None:
                 self._reobserved = True
                 self._walk(pose.x, pose.y, pose.yaw, self.settings.walk_timeout_s)
@@ -466,20 +327,6 @@ class TaskPlanExecutor:
                 self._finish_task(TaskOutcome.LOST, obj.status_reason or "not re-detected after the push")
             else:
                 self._go(Phase.EVALUATE, "no visual update; evaluating on the prediction")
-
-    def _step_back(self) -> SE2 | None:
-        """Fallback re-observation pose: back off along the stairs (the push stance is often too
-        close for the camera to see the tread it pushed on)."""
-        pose, stairs = self.feedback.body_pose, self.world.staircase()
-        if pose is None or stairs is None:
-            return None
-        d = self.settings.step_back_m
-        return SE2(pose.x - d * math.cos(stairs.yaw), pose.y - d * math.sin(stairs.yaw), stairs.yaw)
-
-    def _on_reobserve(self) -> None:
-        status = self._walk_status()
-        if status.finished or self._elapsed > self.settings.walk_timeout_s:
-            self._go(Phase.OBSERVE, f"re-observation walk {status.state.value}")
 
     def _on_evaluate(self) -> None:
         assert self._rec is not None and self._prim is not None and self._seg is not None
@@ -508,14 +355,6 @@ class TaskPlanExecutor:
                     f"partial push ({progress:.2f} m, expected "
                     f"{self._seg.push_to_m:.2f} m): retry {self._rec.retries}",
                 )
-
-    def _on_climb(self) -> None:
-        status = self._walk_status()
-        if status.state is WalkState.DONE:
-            self.climbed = True
-            self._go(Phase.DONE, "climbed the staircase")
-        elif status.state is WalkState.FAILED or self._elapsed > self.settings.climb_timeout_s:
-            self._go(Phase.DONE, f"climb failed: {status.reason or 'timeout'}")
 
     def _on_done(self) -> None:  # pragma: no cover - finished states return early
         pass

@@ -16,19 +16,14 @@ from pedipush.planning.foot_path_smooth import cut_corners, path_length, shortcu
 from pedipush.planning.legs import (
     BodyPose,
     PlanningError,
-    PushSegment,
     ReachTable,
     UnreachableError,
     check_reach,
-    push_points,
     reach_margin,
     reach_table,
-    reachable_segment,
-    rest_foot,
-    select_leg,
-    terrain_z,
 )
 from pedipush.planning.settings import PlanningConfig
+from pedipush.planning.stance import PushSegment, push_points, reachable_segment, select_leg, stance_rest_foot
 from pedipush.world import MovablePrimitive, OrientedBox, Staircase, WorldModel
 from pedipush.world.geometry import FloatArray
 
@@ -59,14 +54,23 @@ class PlanningWorld:
                                            wall_thickness_m=cfg.wall_thickness_m)
 
     def foothold_free(self, cfg: PlanningConfig) -> Callable[[FloatArray], bool]:
-        """Test for a resting foot centre: touching its support, clear to lift straight up, and
-        the lifted foot at least margin + one voxel from everything (room to start a search)."""
+        """Test for a resting foot centre: touching its support, clear to lift straight up, the
+        lifted foot at least margin + one voxel from the steps (room to start a search; the
+        planning margin with the terrain stance model), and the foot, standing and lifted, at least
+        margin + one voxel from every object (object boxes are estimates; the locomotion refuses a
+        foothold on an object)."""
         checker = self.checker(cfg)
+        objects = CollisionChecker.from_world(None, self.boxes, cfg.foot_radius_m)
+        room = cfg.margin_m + cfg.voxel_m
+
+        # footholds off the tread edges (the terrain stance model) stand 6 cm from a riser
+        terrain_room = cfg.margin_m if cfg.stance_on_terrain else room
 
         def free(p: FloatArray) -> bool:
             lift = p + np.array([0.0, 0.0, cfg.lift_m])
-            return checker.is_free(lift, cfg.margin_m + cfg.voxel_m) and checker.segment_free(
-                p, lift, -CONTACT_TOL_M, CONTACT_TOL_M)
+            return (checker.is_free(lift, terrain_room) and objects.is_free(lift, room)
+                    and objects.is_free(p, room)
+                    and checker.segment_free(p, lift, -CONTACT_TOL_M, CONTACT_TOL_M))
 
         return free
 
@@ -240,8 +244,9 @@ class PlannerBase:
         c = self.cfg
         if target_id not in world.boxes:
             raise ValueError(f"target object {target_id} is not in the world ({sorted(world.boxes)})")
-        seg = (select_leg(primitive, body, c, d0_m, d_max_m) if leg is None
-               else reachable_segment(primitive, leg, body, c, d0_m, d_max_m=d_max_m))
+        stairs = world.staircase
+        seg = (select_leg(primitive, body, c, d0_m, d_max_m, stairs=stairs) if leg is None
+               else reachable_segment(primitive, leg, body, c, d0_m, d_max_m=d_max_m, stairs=stairs))
         leg = seg.leg
         label = object_label(target_id)
         full = world.checker(c)
@@ -249,8 +254,7 @@ class PlannerBase:
         after = full.with_solid(label, primitive.box_at(seg.d1_m))
         u = primitive.direction_vec / np.linalg.norm(primitive.direction_vec)
         if foot_start is None:
-            rest = rest_foot(leg, body)
-            rest[2] = max(rest[2], terrain_z(world.staircase, rest, world.ground_z or 0.0) + c.foot_radius_m)
+            rest = stance_rest_foot(leg, body, world.staircase, c, world.ground_z or 0.0)
         else:
             rest = np.asarray(foot_start, dtype=np.float64).copy()
         lift = rest + np.array([0.0, 0.0, c.lift_m])

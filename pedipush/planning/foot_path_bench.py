@@ -11,9 +11,10 @@ import numpy as np
 from pedipush.config import load_scene
 from pedipush.planning.foot_path import NoPathError, PlannerBase, PlanningWorld
 from pedipush.planning.foot_path_worlds import random_layout, straight_primitive, world_from_scene
-from pedipush.planning.legs import UnreachableError, choose_stance
+from pedipush.planning.legs import UnreachableError
 from pedipush.planning.ompl_planner import OmplPlanner
 from pedipush.planning.settings import PlanningConfig
+from pedipush.planning.stance import choose_stance
 from pedipush.planning.voxel_planner import AStarVoxelPlanner
 from pedipush.world import MovablePrimitive, PushDirection
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pedipush.planning import executor_ports as ports
 from pedipush.planning.foot_path import PlannerBase, PlanningError, PlanningWorld
-from pedipush.planning.legs import body_clear_of, choose_stance
 from pedipush.planning.settings import PlanningConfig
+from pedipush.planning.stance import body_clear_of, choose_stance
 from pedipush.world import MovablePrimitive, WorldModel
 
 
@@ -39,7 +39,7 @@ class ExecutorSegmentPlanner:
             obstacles = [o.box for o in world.objects()]  # the body must not touch any (the target included)
             seg = choose_stance(primitive, pw.staircase, self.cfg, pushed_m,
                                 foothold_free=pw.foothold_free(self.cfg), d_max_m=target_m,
-                                body_free=body_clear_of(obstacles))
+                                body_free=body_clear_of(obstacles, pw.staircase))
             plan = self.planner.plan(pw, object_id, primitive, seg.body, leg=seg.leg, d0_m=pushed_m,
                                      d_max_m=target_m)
         except (PlanningError, ValueError) as e:

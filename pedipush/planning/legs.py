@@ -2,23 +2,22 @@
 
 from __future__ import annotations
 
-import itertools
 import math
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from pedipush.planning.settings import PlanningConfig
-from pedipush.world import MovablePrimitive, PushDirection, Staircase
-from pedipush.world.geometry import FloatArray, OrientedBox, box_iou
+from pedipush.world.geometry import FloatArray
 
 # Spot leg geometry (shared/REFERENCE.md): body frame x forward, y left, z up.
 HIP_X, HIP_Y = 0.29785, 0.055
 HIP_TO_HY_Y = 0.1109
 THIGH = np.array([0.025, -0.3205])  # hy → knee in the thigh's (x, z) plane
 SHANK = 0.3365  # knee → foot centre, straight down the shank
+SHANK_CAPSULE_M = 0.30  # the lower-leg capsule ends here (then the foot sphere)
+SHANK_RADIUS_M = 0.02
 LIMITS = np.array([[-0.785, 0.785], [-0.899, 2.295], [-2.793, -0.255]])
 STANDING = np.array([0.0, 1.04, -1.8])
 FRONT_LEGS = ("fl", "fr")
@@ -50,31 +49,44 @@ def hip_origin(leg: str) -> FloatArray:
 
 @dataclass(frozen=True)
 class BodyPose:
-    """Planar body pose in odom (x, y, yaw) plus the body's height ``z`` (pitch/roll ignored)."""
+    """Body pose in odom: (x, y, yaw), the body's height ``z`` and its ``pitch`` (rad).
+
+    R = Rz(yaw) · Ry(pitch); pitch > 0 lowers the nose (Spot's convention), so a stance with the
+    front feet on a higher tread has a negative pitch. Roll is ignored (stances face the stairs).
+    """
 
     x: float
     y: float
     yaw: float
     z: float
+    pitch: float = 0.0
+
+    def rotation(self) -> FloatArray:
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        cp, sp = math.cos(self.pitch), math.sin(self.pitch)
+        return np.array([[c * cp, -s, c * sp], [s * cp, c, s * sp], [-sp, 0.0, cp]])
 
     def matrix(self) -> FloatArray:
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return np.array([[c, -s, 0, self.x], [s, c, 0, self.y], [0, 0, 1, self.z], [0, 0, 0, 1.0]])
+        m = np.eye(4)
+        m[:3, :3] = self.rotation()
+        m[:3, 3] = (self.x, self.y, self.z)
+        return m
 
     def to_body(self, points: npt.ArrayLike) -> FloatArray:
         p = np.atleast_2d(np.asarray(points, dtype=np.float64)) - [self.x, self.y, self.z]
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return np.column_stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1], p[:, 2]])
+        return np.asarray(p @ self.rotation())
 
     def to_odom(self, points: npt.ArrayLike) -> FloatArray:
         p = np.atleast_2d(np.asarray(points, dtype=np.float64))
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return np.column_stack([c * p[:, 0] - s * p[:, 1] + self.x, s * p[:, 0] + c * p[:, 1] + self.y,
-                                p[:, 2] + self.z])
+        return np.asarray(p @ self.rotation().T + [self.x, self.y, self.z])
+
+    def flat(self) -> BodyPose:
+        """The same pose without pitch (nominal foot positions are laid out in this frame)."""
+        return BodyPose(self.x, self.y, self.yaw, self.z)
 
     def shifted(self, delta_xy: npt.ArrayLike) -> BodyPose:
         d = np.asarray(delta_xy, dtype=np.float64)
-        return BodyPose(self.x + float(d[0]), self.y + float(d[1]), self.yaw, self.z)
+        return BodyPose(self.x + float(d[0]), self.y + float(d[1]), self.yaw, self.z, self.pitch)
 
 
 # ---------------------------------------------------------------------------- kinematics
@@ -91,6 +103,17 @@ def leg_fk(leg: str, q: npt.ArrayLike) -> FloatArray:
     y = np.cos(hx) * lat - np.sin(hx) * fz
     z = np.sin(hx) * lat + np.cos(hx) * fz
     return np.column_stack([fx, y, z]) + hip_origin(leg)
+
+
+def leg_knee(leg: str, q: npt.ArrayLike) -> FloatArray:
+    """Knee centres (N, 3) in the body frame for joint angles (N, 3) (the shank runs knee → foot)."""
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    hx, hy = q[:, 0], q[:, 1]
+    kx = np.cos(hy) * THIGH[0] + np.sin(hy) * THIGH[1]
+    kz = -np.sin(hy) * THIGH[0] + np.cos(hy) * THIGH[1]
+    lat = side(leg) * HIP_TO_HY_Y
+    return np.column_stack([kx, np.cos(hx) * lat - np.sin(hx) * kz, np.sin(hx) * lat + np.cos(hx) * kz]) + \
+        hip_origin(leg)
 
 
 def leg_ik(leg: str, feet_body: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -166,8 +189,10 @@ def reach_margin_point(leg: str, body: BodyPose, p: tuple[float, float, float], 
     c, s = math.cos(body.yaw), math.sin(body.yaw)
     dx, dy, dz = p[0] - body.x, p[1] - body.y, p[2] - body.z
     sd = side(leg)
-    bx, by = c * dx + s * dy, -s * dx + c * dy
-    x, y, z = bx - HIP_X, by - sd * HIP_Y, dz
+    hx_, by = c * dx + s * dy, -s * dx + c * dy  # yaw frame, then undo the pitch (Ry)
+    cp, sp = math.cos(body.pitch), math.sin(body.pitch)
+    bx, bz = cp * hx_ - sp * dz, sp * hx_ + cp * dz
+    x, y, z = bx - HIP_X, by - sd * HIP_Y, bz
     lat = sd * HIP_TO_HY_Y
     rho2 = y * y + z * z
     if rho2 <= lat * lat:
@@ -219,209 +244,16 @@ def standing_height(cfg: PlanningConfig) -> float:
 
 
 def rest_foot(leg: str, body: BodyPose) -> FloatArray:
-    """The foot centre (odom) in Spot's standing pose at ``body``."""
-    return np.asarray(body.to_odom(leg_fk(leg, STANDING))[0])
+    """The foot centre (odom) in Spot's standing pose at ``body`` (laid out without the pitch:
+    on stairs the walker puts each foot on the terrain below its nominal spot)."""
+    return np.asarray(body.flat().to_odom(leg_fk(leg, STANDING))[0])
 
 
-# ---------------------------------------------------------------------------- push geometry
-def push_height_z(primitive: MovablePrimitive, cfg: PlanningConfig) -> float:
-    """Foot-centre height of the push: push_height above the object's bottom, below its top."""
-    box = primitive.path[0]
-    return min(box.bottom_z + cfg.push_height_m, box.bottom_z + 0.6 * float(box.size[2]))
-
-
-def _unit(primitive: MovablePrimitive) -> FloatArray:
-    return np.asarray(primitive.direction_vec / np.linalg.norm(primitive.direction_vec))
-
-
-def push_points(primitive: MovablePrimitive, d: npt.ArrayLike, cfg: PlanningConfig) -> FloatArray:
-    """Foot centres (N, 3) at push distances ``d``: the contact point backed off by the radius."""
-    d = np.atleast_1d(np.asarray(d, dtype=np.float64))
-    u = primitive.direction_vec / np.linalg.norm(primitive.direction_vec)
-    p = primitive.start + d[:, None] * u - cfg.foot_radius_m * u
-    p[:, 2] = push_height_z(primitive, cfg)
-    return np.asarray(p)
-
-
-@dataclass(frozen=True)
-class PushSegment:
-    """The part [d0, d1] of a primitive one stance reaches, and the stance for the next part."""
-
-    leg: str
-    body: BodyPose
-    d0_m: float
-    d1_m: float
-    margin_rad: float
-    next_body: BodyPose | None  # None when d1 reaches the primitive's end
-
-    @property
-    def length_m(self) -> float:
-        return self.d1_m - self.d0_m
-
-
-def reachable_segment(primitive: MovablePrimitive, leg: str, body: BodyPose, cfg: PlanningConfig,
-                      d0_m: float = 0.0, step_m: float = 0.005, d_max_m: float | None = None) -> PushSegment:
-    """Longest push from ``d0_m`` the leg reaches from ``body`` (≤ max_push_segment_m, ≤ ``d_max_m``).
-
-    The next stance is ``body`` translated along the push by the segment length, so the next
-    segment starts where this one started relative to the body (re-alignment between pushes).
-    """
-    total = primitive.length_m if d_max_m is None else min(primitive.length_m, d_max_m)
-    if d0_m >= total - 1e-9:
-        raise ValueError(f"segment start {d0_m:.3f} m is at or past the primitive's end ({total:.3f} m)")
-    end = min(total, d0_m + cfg.max_push_segment_m)
-    d = np.append(np.arange(d0_m, end, step_m), end)
-    pts = push_points(primitive, d, cfg)
-    check_reach(leg, body, pts[:1] - cfg.standoff_m * _unit(primitive), cfg, "pre-contact point")
-    check_reach(leg, body, pts[:1], cfg, "push start")
-    # a segment may end at d when the push point and the retreat point behind it are reachable
-    m = np.minimum(reach_margin(leg, body, pts, cfg),
-                   reach_margin(leg, body, pts - cfg.standoff_m * _unit(primitive), cfg))
-    ok = m >= cfg.min_reach_margin_rad
-    n_ok = int(np.argmin(ok)) if not ok.all() else len(d)
-    d1 = float(d[n_ok - 1])
-    if d1 - d0_m < 2 * step_m:
-        raise UnreachableError(f"push from {d0_m:.3f} m: the {leg} leg reaches only {d1 - d0_m:.3f} m of it "
-                               f"from this stance (margin falls below {cfg.min_reach_margin_rad} rad)")
-    nxt = None
-    if d1 < total - 1e-6:
-        nxt = body.shifted((primitive.direction_vec * (d1 - d0_m))[:2])
-    return PushSegment(leg, body, d0_m, d1, float(m[:n_ok].min()), nxt)
-
-
-def terrain_z(stairs: Staircase | None, xy: npt.ArrayLike, ground_z: float = 0.0) -> float:
-    """Support height under an odom point: a tread when on the staircase, else the ground."""
-    if stairs is None:
-        return ground_z
-    ground_z = float(stairs.origin[2])
-    p = stairs.to_stair([[*np.asarray(xy, dtype=np.float64)[:2], 0.0]])[0]
-    i = stairs.tread_index_at(float(p[0]))
-    y_lo, y_hi = stairs.lateral_extent(max(i, 1))
-    if i == 0 or not (y_lo <= p[1] <= y_hi):
-        return ground_z
-    return stairs.tread_height(i)
-
-
-def stance_for(primitive: MovablePrimitive, leg: str, stairs: Staircase | None, cfg: PlanningConfig,
-               d0_m: float = 0.0, foothold_free: Callable[[FloatArray], bool] | None = None,
-               d_max_m: float | None = None,
-               body_free: Callable[[BodyPose], bool] | None = None) -> PushSegment:
-    """Body pose facing up the stairs that gives ``leg`` the longest, then widest-margin push.
-
-    Searches the body's lateral offset (and ±6 cm along the stairs); the body stands about
-    ``foot_ahead_m`` behind the contact point at standing height above the front feet's support
-    (pitch on stairs is ignored; the executor plans from the measured pose).
-    ``foothold_free(foot_centre)`` rejects stances whose front feet would stand in or under an
-    object.
-    """
-    left = primitive.direction_vec * (1.0 if primitive.direction is PushDirection.LEFT else -1.0)
-    yaw = stairs.yaw if stairs is not None else math.atan2(left[1], left[0]) - math.pi / 2
-    fwd = np.array([math.cos(yaw), math.sin(yaw)])
-    lat = np.array([-fwd[1], fwd[0]])
-    d_end = min(primitive.length_m if d_max_m is None else d_max_m, d0_m + cfg.max_push_segment_m)
-    mid = push_points(primitive, [(d0_m + d_end) / 2], cfg)[0, :2]
-    h = standing_height(cfg)
-    bodies: list[BodyPose] = []
-    for ahead, off in itertools.product((0.0, -0.06, 0.06), np.arange(-0.45, 0.451, 0.015)):
-        xy = mid - (cfg.foot_ahead_m + ahead) * fwd + off * lat
-        flat = BodyPose(float(xy[0]), float(xy[1]), yaw, 0.0)
-        z = max(terrain_z(stairs, rest_foot(f, flat), primitive.path[0].bottom_z) for f in FRONT_LEGS)
-        bodies.append(BodyPose(flat.x, flat.y, yaw, z + h))
-    # one batched IK rejects the stances that cannot reach the pre-contact point, the push start
-    # or the lifted rest foot, before the per-stance checks
-    p0 = push_points(primitive, [d0_m], cfg)[0]
-    key_pts = np.array([p0, p0 - cfg.standoff_m * _unit(primitive)])
-    lift_body = leg_fk(leg, STANDING)[0] + np.array([0.0, 0.0, cfg.lift_m])
-    c, sn = math.cos(yaw), math.sin(yaw)
-    origins = np.array([[b.x, b.y, b.z] for b in bodies])
-    rel = key_pts[None, :, :] - origins[:, None, :]
-    local = np.stack([c * rel[..., 0] + sn * rel[..., 1], -sn * rel[..., 0] + c * rel[..., 1], rel[..., 2]],
-                     axis=-1)
-    local = np.concatenate([local, np.broadcast_to(lift_body, (len(bodies), 1, 3))], axis=1)
-    _, m = leg_ik(leg, local.reshape(-1, 3))
-    inward = cfg.max_inward_m + side(leg) * local.reshape(-1, 3)[:, 1]
-    m = np.where(inward < 0, np.minimum(m, inward), m).reshape(len(bodies), 3)
-    feasible = (m >= cfg.min_reach_margin_rad).all(axis=1)
-    best: tuple[tuple[float, float], PushSegment] | None = None
-    reasons: list[str] = []
-    if not feasible.any():
-        k = int(np.argmax(m.min(axis=1)))
-        what = ("push start", "pre-contact point", "lifted rest foot")[int(np.argmin(m[k]))]
-        raise UnreachableError(f"no body pose gives the {leg} leg this push: the {what} stays out of "
-                               f"reach (best margin {m[k].min():+.3f} rad < {cfg.min_reach_margin_rad})")
-    for body in (bodies[int(k)] for k in np.flatnonzero(feasible)):
-        if foothold_free is not None and not all(foothold_free(rest_foot(f, body)) for f in FRONT_LEGS):
-            continue
-        if body_free is not None and not body_free(body):
-            reasons.append("the body would touch an object")
-            continue
-        try:
-            seg = reachable_segment(primitive, leg, body, cfg, d0_m, d_max_m=d_max_m)
-        except UnreachableError as e:
-            reasons.append(e.reason)
-            continue
-        key = (round(seg.length_m, 2), seg.margin_rad)
-        if best is None or key > best[0]:
-            best = (key, seg)
-    if best is None:
-        why = reasons[len(reasons) // 2] if reasons else "every stance's footholds are blocked"
-        raise UnreachableError(f"no body pose gives the {leg} leg this push ({why})")
-    return best[1]
-
-
-#: Spot's body box (length, width, height) and the clearance kept from objects when standing
-BODY_SIZE_M = (0.84, 0.24, 0.18)
-BODY_CLEARANCE_M = 0.04
-
-
-def body_clear_of(boxes: Sequence[OrientedBox]) -> Callable[[BodyPose], bool]:
-    """Test for a stance: the body box (grown by BODY_CLEARANCE_M) intersects none of ``boxes``."""
-    size = np.array(BODY_SIZE_M) + 2 * BODY_CLEARANCE_M
-
-    def free(body: BodyPose) -> bool:
-        mine = OrientedBox(np.array([body.x, body.y, body.z]), size, body.yaw)
-        return all(box_iou(mine, b) == 0.0 for b in boxes)
-
-    return free
-
-
-def preferred_leg(direction: PushDirection) -> str:
-    """Pushing left is a right-leg sweep toward the centre, and vice versa."""
-    return "fr" if direction is PushDirection.LEFT else "fl"
-
-
-def _score(seg: PushSegment, primitive: MovablePrimitive, cfg: PlanningConfig) -> tuple[float, float]:
-    bonus = cfg.leg_preference_rad if seg.leg == preferred_leg(primitive.direction) else 0.0
-    return round(seg.length_m, 2), seg.margin_rad + bonus
-
-
-def select_leg(primitive: MovablePrimitive, body: BodyPose, cfg: PlanningConfig,
-               d0_m: float = 0.0, d_max_m: float | None = None) -> PushSegment:
-    """The front leg covering the most of the push from this stance, then the largest margin."""
-    segs: list[PushSegment] = []
-    reasons: list[str] = []
-    for leg in FRONT_LEGS:
-        try:
-            segs.append(reachable_segment(primitive, leg, body, cfg, d0_m, d_max_m=d_max_m))
-        except UnreachableError as e:
-            reasons.append(f"{leg}: {e.reason}")
-    if not segs:
-        raise UnreachableError("no front leg reaches the push from this stance — " + "; ".join(reasons))
-    return max(segs, key=lambda s: _score(s, primitive, cfg))
-
-
-def choose_stance(primitive: MovablePrimitive, stairs: Staircase | None, cfg: PlanningConfig,
-                  d0_m: float = 0.0, foothold_free: Callable[[FloatArray], bool] | None = None,
-                  d_max_m: float | None = None,
-                  body_free: Callable[[BodyPose], bool] | None = None) -> PushSegment:
-    """Leg and body pose (alignment target) for the push from ``d0_m``: best of both front legs."""
-    segs: list[PushSegment] = []
-    reasons: list[str] = []
-    for leg in FRONT_LEGS:
-        try:
-            segs.append(stance_for(primitive, leg, stairs, cfg, d0_m, foothold_free, d_max_m, body_free))
-        except UnreachableError as e:
-            reasons.append(f"{leg}: {e.reason}")
-    if not segs:
-        raise UnreachableError("no stance reaches the push — " + "; ".join(reasons))
-    return max(segs, key=lambda s: _score(s, primitive, cfg))
+def shank_points(leg: str, body: BodyPose, feet_odom: npt.ArrayLike, n: int = 8) -> FloatArray:
+    """Points (N, n, 3) in odom along the lower leg (knee → the top of the foot sphere) for foot
+    centres ``feet_odom`` (N, 3), from the IK at ``body``."""
+    feet = np.atleast_2d(np.asarray(feet_odom, dtype=np.float64))
+    q, _ = leg_ik(leg, body.to_body(feet))
+    knee = body.to_odom(leg_knee(leg, q))
+    s = np.linspace(0.0, SHANK_CAPSULE_M / SHANK, n)[None, :, None]
+    return np.asarray(knee[:, None, :] + s * (feet - knee)[:, None, :])

@@ -48,3 +48,12 @@ class PlanningConfig(BaseModel):
     leg_preference_rad: NonNegFloat = 0.05  # bonus for the leg on the far side of the push
     foot_ahead_m: PositiveFloat = 0.55  # body centre → push contact along the stair axis
     max_inward_m: NonNegFloat = 0.05  # how far the swing foot may cross the body centre line
+    # stance model: False plans every stance level at the height of the front feet's support (the
+    # model all shipped-scene runs use); True poses it on the terrain like Spot stands on stairs
+    # (feet off tread edges, body pitched between front and hind feet) and checks the pushing shin
+    # against the tread noses (see the issue-6 report: in lockstep runs it ended the steep-stairs
+    # stall, but two walled-box-can runs fell approaching the tread-2 box; not yet the default)
+    stance_on_terrain: bool = False
+    # the pushing leg's shin may graze a tread nose by this much (the stance model's accuracy: in the
+    # sim, shin contact began where it predicted 3-5 mm of clearance); pressing on it is rejected
+    shin_graze_m: NonNegFloat = 0.005

@@ -73,14 +73,32 @@ def _choose_corridor(stairs: Staircase, statics: list[TrackedObject], width: flo
     return None
 
 
+def _clearing_options(obj: TrackedObject, span: tuple[float, float], center: float,
+                      half: float) -> list[tuple[float, PushDirection]]:
+    """(push needed, direction) for each primitive of ``obj`` that moves it out of the band."""
+    needs = {PushDirection.LEFT: (center + half) - span[0], PushDirection.RIGHT: span[1] - (center - half)}
+    options = []
+    for d, need in needs.items():
+        prim = obj.primitive(d)
+        if prim is not None and prim.length_m + 1e-6 >= need:
+            options.append((need, d))
+    return options
+
+
 def plan_tasks(world: WorldModel, robot_width_m: float = 0.5, margin_m: float = 0.1) -> TaskPlan:
-    """Plan pushes that clear a climbing corridor on the first staircase of ``world``."""
+    """Plan pushes that clear a climbing corridor on the first staircase of ``world``.
+
+    The corridor is the one closest to the stair centre line that avoids the static objects; the
+    objects that no primitive moves out of it are pushed as far as possible (the climb corridor is
+    chosen again from where the objects really lie once the pushes are done: :func:`climb_corridor`).
+    """
     stairs = world.staircase()
     width = robot_width_m + 2 * margin_m
     if stairs is None:
         return TaskPlan((), 0.0, width, blocked_reason="no staircase in the world model")
     active = [o for o in world.objects() if o.status not in (ObjectStatus.OFF_STAIRCASE, ObjectStatus.LOST)]
     statics = [o for o in active if o.movability is Movability.STATIC]
+    movable = [o for o in active if o.movability is not Movability.STATIC]
     center = _choose_corridor(stairs, statics, width)
     if center is None:
         ids = ", ".join(str(o.id) for o in statics) or "none"
@@ -95,54 +113,55 @@ def plan_tasks(world: WorldModel, robot_width_m: float = 0.5, margin_m: float = 
         )
     half = width / 2
     tasks: list[tuple[int, float, PushTask]] = []
-    for obj in active:
-        if obj.movability is Movability.STATIC:
-            continue
+    for obj in movable:
         span = _lateral_span(stairs, obj.box)
         if not _in_corridor(span, center, half):
             continue
-        # distance each direction must push to leave the band
-        needs = {
-            PushDirection.LEFT: (center + half) - span[0],
-            PushDirection.RIGHT: span[1] - (center - half),
-        }
-        options = []
-        for d, need in needs.items():
-            prim = obj.primitive(d)
-            if prim is not None and prim.length_m + 1e-6 >= need:
-                options.append((need, d))
+        options = _clearing_options(obj, span, center, half)
         step = obj.step_index if obj.step_index is not None else 0
         if not options:
-            tasks.append(
-                (
-                    step,
-                    obj.box.center[2],
-                    PushTask(
-                        obj.id,
-                        min(needs, key=lambda d: needs[d]),
-                        0.0,
-                        reason="no primitive clears the corridor; pushing as far as possible",
-                    ),
-                )
-            )
-            continue
-        need, d = min(options)
-        tasks.append(
-            (
-                step,
-                obj.box.center[2],
-                PushTask(obj.id, d, float(need), reason=f"clears the corridor after {need:.2f} m"),
-            )
-        )
+            needs = {PushDirection.LEFT: (center + half) - span[0], PushDirection.RIGHT: span[1] - (center - half)}
+            task = PushTask(obj.id, min(needs, key=lambda d: needs[d]), 0.0,
+                            reason="no primitive clears the corridor; pushing as far as possible")
+        else:
+            need, d = min(options)
+            task = PushTask(obj.id, d, float(need), reason=f"clears the corridor after {need:.2f} m")
+        tasks.append((step, float(obj.box.center[2]), task))
     tasks.sort(key=lambda t: (t[0], t[1]))
     plan = TaskPlan(tuple(t for _, _, t in tasks), center, width)
     log.info(
-        "task plan: corridor y=%.2f, %d task(s): %s",
+        "task plan: corridor y=%.2f (%.2f m wide), %d task(s): %s",
         center,
+        width,
         len(plan.tasks),
         ", ".join(f"#{t.object_id}→{t.direction.value}" for t in plan.tasks) or "none",
     )
     return plan
+
+
+def climb_corridor(world: WorldModel, prefer_y_m: float, max_width_m: float = 0.7, robot_width_m: float = 0.5,
+                   min_margin_m: float = 0.03) -> tuple[float, float] | None:
+    """(centre, width) in the stair frame of the widest free corridor (up to ``max_width_m``) up the
+    stairs as the world model has them now (after the pushes), closest to ``prefer_y_m``; None when
+    no corridor of ``robot_width_m`` + 2·``min_margin_m`` passes the objects still on the treads."""
+    stairs = world.staircase()
+    if stairs is None:
+        return None
+    on_stairs = [o for o in world.objects() if o.status not in (ObjectStatus.OFF_STAIRCASE, ObjectStatus.LOST)]
+    spans = [_lateral_span(stairs, o.box) for o in on_stairs]
+    margin = max((max_width_m - robot_width_m) / 2, min_margin_m)
+    while margin >= min_margin_m - 1e-9:
+        width = robot_width_m + 2 * margin
+        half = width / 2
+        lo = stairs.y_center_m - stairs.width_m / 2 + half
+        hi = stairs.y_center_m + stairs.width_m / 2 - half
+        if lo <= hi:
+            candidates = np.arange(lo, hi + 1e-9, 0.01)
+            free = [float(c) for c in candidates if not any(_in_corridor(sp, float(c), half) for sp in spans)]
+            if free:
+                return min(free, key=lambda c: abs(c - prefer_y_m)), width
+        margin -= 0.01
+    return None
 
 
 def parse_plan_spec(spec: str) -> list[tuple[int, PushDirection]]:

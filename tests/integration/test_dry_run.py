@@ -49,27 +49,52 @@ def test_default_scene_dry_run_clears_the_box_and_climbs(tmp_path: Path) -> None
     assert (run / "run.rrd").stat().st_size > 10_000
 
 
+def _last_phase_reason(run_dir: Path) -> str:
+    events = [json.loads(line) for line in (run_dir / "events.jsonl").read_text().splitlines()]
+    return [e for e in events if e["kind"] == "phase"][-1]["reason"]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("scene", ["walled-box-can", "open-crate", "wall-left-frame"])
 def test_movable_scenes_succeed_at_least_once_in_three_seeds(scene: str, tmp_path: Path) -> None:
+    """Acceptance: each shipped scene with movable objects succeeds (every object at the edge or off
+    the stairs, tracked under its first id, and the robot climbs) in at least 1 of 3 seeds; a
+    failed seed still ends cleanly (no run failure: the robot stands on four legs)."""
     outcomes = []
     for trial in range(3):
         s = run_sim(SCENES_DIR / f"{scene}.yaml", None, [f"sim.trial={trial}"], tmp_path / str(trial), None,
                     show_progress=False, rerun=False)
-        print(_report(s))
-        outcomes.append(s["success"])
-        if s["success"]:
+        print(f"trial {trial}: " + _report(s))
+        assert not s["failure"], s["failure"]  # the run itself never fails (no fall, no crash)
+        outcomes.append(bool(s["success"] and s["climbed"]))
+        if outcomes[-1]:
             break
     assert any(outcomes), outcomes
 
 
 @pytest.mark.slow
 def test_heavy_rock_is_marked_static_and_the_box_is_cleared(tmp_path: Path) -> None:
-    s = run_sim(SCENES_DIR / "steep-rock-box.yaml", None, [], tmp_path, None, show_progress=False, rerun=False)
-    print(_report(s))
-    by_kind = {o["kind"]: o for o in s["objects"]}
-    assert by_kind["rock"]["outcome"] == "marked_static"
-    assert by_kind["box"]["outcome"] == "cleared"
+    """Acceptance: the rock is marked static after the stall window, the movable box is cleared, and
+    the run reports both (at least 1 of 3 seeds; the rock is marked static in every seed). With the
+    rock static on tread 1 and the box against the wall on tread 2 no corridor is left for the
+    robot, so it does not climb and says why."""
+    outcomes = []
+    for trial in range(3):
+        run_dir = tmp_path / str(trial)
+        s = run_sim(SCENES_DIR / "steep-rock-box.yaml", None, [f"sim.trial={trial}"], run_dir, None,
+                    show_progress=False, rerun=False)
+        print(f"trial {trial}: " + _report(s))
+        assert not s["failure"], s["failure"]
+        by_kind = {o["kind"]: o for o in s["objects"]}
+        assert set(by_kind) == {"rock", "box"}  # both reported
+        rock, box = by_kind["rock"], by_kind["box"]
+        assert rock["outcome"] == "marked_static" and "stalled" in rock["executor_reason"], rock
+        assert rock["pushes"] >= 1
+        outcomes.append(box["outcome"] == "cleared" and box["success"] and s["success"])
+        if outcomes[-1]:
+            assert not s["climbed"] and "not climbing" in _last_phase_reason(run_dir)
+            break
+    assert any(outcomes), outcomes
 
 
 @pytest.mark.slow

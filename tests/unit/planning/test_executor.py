@@ -8,6 +8,7 @@ import pytest
 from hal.fake import open_fake_backend
 from hal.types import WalkState, WalkStatus
 from pedipush.planning.executor import Phase, TaskOutcome, TaskPlanExecutor
+from pedipush.planning.executor_motion import fallback_retreat
 from pedipush.planning.executor_ports import (
     SE2,
     ControlFeedback,
@@ -17,7 +18,7 @@ from pedipush.planning.executor_ports import (
     SegmentPlan,
 )
 from pedipush.planning.settings_executor import ExecutorSettings
-from pedipush.planning.task_plan import plan_tasks
+from pedipush.planning.task_plan import TaskPlan, plan_tasks
 from pedipush.world import (
     Movability,
     MovablePrimitive,
@@ -229,13 +230,16 @@ def test_retries_are_bounded() -> None:
 
 def test_stall_marks_static_and_returns_to_stance() -> None:
     w, oid = world_with_box(0.05)
-    tr = ScriptedTracker(w, [0.0])
+    box0 = w.get(oid).box
+    tr = ScriptedTracker(w, [1.0])  # the predictor moves the box with the foot's few centimetres
     ex, _ = make(w, tr, Planner(), stall_window_s=1.0)
     ex.planner = Planner()
     run(ex, tr, foot_moves=False)
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.MARKED_STATIC
     assert w.get(oid).movability is Movability.STATIC
+    # it did not move: the prediction is dropped and the box seen before the push stands
+    assert w.get(oid).predicted_box is None and np.allclose(w.get(oid).box.center, box0.center)
     phases = [t.target for t in ex.transitions]
     assert phases.index(Phase.RETREAT) < phases.index(Phase.STAND_DOWN) < phases.index(Phase.NEXT_TASK, 1)
 
@@ -247,9 +251,38 @@ def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:
     run(ex, tr)
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.NOT_CLEARED and "no foot path" in rec.reason
-    assert ex.phase is Phase.DONE  # the run ends cleanly, robot still climbs
+    assert ex.phase is Phase.DONE  # the run ends cleanly
     phases = [t.target for t in ex.transitions]
     assert Phase.STAND_DOWN in phases and Phase.TRIPOD_ENTER not in phases  # four legs first
+    # the box still blocks the stairs: no corridor past it, so no climb (and the reason says so)
+    assert not ex.climbed and "not climbing" in ex.transitions[-1].reason
+
+
+def test_climb_uses_the_corridor_past_objects_pushed_short() -> None:
+    """After the pushes the climb corridor is chosen where the objects really lie."""
+    w, _oid = world_with_box(-0.25)  # 0.25 wide at y = -0.25: leaves 0.725 m free on the left
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner())
+    ex.plan_factory = lambda world: TaskPlan((), 0.0, 0.7)  # nothing to push
+    run(ex, tr)
+    assert ex.climbed and ex.plan is not None
+    assert ex.plan.corridor_center_y_m - ex.plan.corridor_width_m / 2 >= -0.125 - 1e-9
+    assert ex.plan.corridor_width_m >= 0.5 + 2 * 0.03
+    assert "climbing" in ex.transitions[-2].reason
+
+
+def test_fallback_retreat_never_sweeps_down_across_a_tread_nose() -> None:
+    foot = np.array([1.58, -0.09, 0.49])  # held back on tread 2
+    rest = np.array([1.26, -0.04, 0.25])  # rest foothold on tread 1
+    traj = fallback_retreat(foot, rest, np.array([0.0, -1.0, 0.0]))
+    pts = traj.points
+    assert np.allclose(pts[0], foot) and np.allclose(pts[-1], rest)
+    high = max(foot[2], rest[2]) + 0.08
+    # the foot travels back (in x) only at the safe height, and comes down vertically at the rest spot
+    moving_back = np.flatnonzero(np.abs(np.diff(pts[:, 0])) > 1e-9)
+    assert all(pts[k, 2] == pytest.approx(high) and pts[k + 1, 2] == pytest.approx(high) for k in moving_back)
+    assert np.allclose(pts[-2, :2], rest[:2])
+    assert np.all(np.diff(traj.times_s) > 0)
 
 
 def test_walk_failure_ends_task_with_reason() -> None:

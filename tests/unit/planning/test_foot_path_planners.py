@@ -20,9 +20,10 @@ from pedipush.planning.foot_path import (
 )
 from pedipush.planning.foot_path_bench import scene_cases
 from pedipush.planning.foot_path_worlds import random_layout, straight_primitive, world_from_scene
-from pedipush.planning.legs import BodyPose, choose_stance, standing_height
+from pedipush.planning.legs import BodyPose, standing_height
 from pedipush.planning.ompl_planner import OmplPlanner
 from pedipush.planning.settings import PlanningConfig
+from pedipush.planning.stance import choose_stance
 from pedipush.planning.voxel_planner import AStarVoxelPlanner
 from pedipush.world import OrientedBox, PushDirection, Staircase, WorldModel
 
@@ -148,8 +149,13 @@ def test_astar_shipped_scenes_p95_within_50ms() -> None:
     """Acceptance: A* plans the shipped scenes' pushes in ≤ 50 ms p95 with a 2 cm grid."""
     planner = AStarVoxelPlanner(CFG)
     wall, cpu = [], []
-    for _name, world, oid, prim in scene_cases(shipped_scenes()):
-        seg = choose_stance(prim, world.staircase, CFG, foothold_free=world.foothold_free(CFG))
+    no_stance = {}
+    for name, world, oid, prim in scene_cases(shipped_scenes()):
+        try:
+            seg = choose_stance(prim, world.staircase, CFG, foothold_free=world.foothold_free(CFG))
+        except UnreachableError as e:
+            no_stance[name] = e.reason
+            continue
         planner.reach_table(seg.leg)  # built once per process, outside the timing
         for _ in range(3):
             t0 = time.perf_counter()
@@ -162,6 +168,7 @@ def test_astar_shipped_scenes_p95_within_50ms() -> None:
           f"process CPU p50 {c50:.1f} ms p95 {c95:.1f} ms (the machine's cores are shared)")
     # CPU time is the plan's cost on this machine; wall time also counts waiting for a busy core
     assert c95 <= 50.0
+    assert not no_stance, no_stance  # every shipped push has a stance (shin and walls checked too)
 
 
 def test_return_can_reuse_the_approach() -> None:
@@ -213,7 +220,7 @@ def test_ompl_process_exits_without_nanobind_leak_warnings() -> None:
     code = (
         "from pedipush.config import DEFAULT_SCENE, load_scene\n"
         "from pedipush.planning.foot_path_worlds import world_from_scene, straight_primitive\n"
-        "from pedipush.planning.legs import choose_stance\n"
+        "from pedipush.planning.stance import choose_stance\n"
         "from pedipush.planning.ompl_planner import OmplPlanner\n"
         "from pedipush.planning.settings import PlanningConfig\n"
         "from pedipush.world import PushDirection\n"

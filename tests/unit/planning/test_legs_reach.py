@@ -15,16 +15,14 @@ from pedipush.planning.legs import (
     BodyPose,
     ReachTable,
     UnreachableError,
-    choose_stance,
     leg_fk,
     leg_ik,
     reach_margin,
-    reachable_segment,
     rest_foot,
-    select_leg,
     standing_height,
 )
 from pedipush.planning.settings import PlanningConfig
+from pedipush.planning.stance import choose_stance, reachable_segment, select_leg
 from pedipush.scene import Scene
 from pedipush.world import PushDirection
 

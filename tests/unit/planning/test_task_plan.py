@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pedipush.planning.task_plan import PlanError, explicit_plan, plan_tasks
+from pedipush.planning.task_plan import PlanError, climb_corridor, explicit_plan, plan_tasks
 from pedipush.world import (
     Movability,
     MovablePrimitive,
@@ -93,3 +93,16 @@ def test_explicit_plan_parsing_and_errors() -> None:
     assert not bad.feasible and "no object with id 9" in bad.blocked_reason
     with pytest.raises(PlanError, match="expected ID:left"):
         explicit_plan(w, "1-up")
+
+
+def test_climb_corridor_passes_the_objects_where_they_lie() -> None:
+    w = WorldModel()
+    w.set_staircase(stairs(width=1.0))
+    add(w, 1, -0.27, size_y=0.35)  # pushed (short of) the right edge: spans -0.445..-0.095
+    c = climb_corridor(w, prefer_y_m=0.0)
+    assert c is not None
+    center, width = c
+    assert center - width / 2 >= -0.095 - 1e-9 and center + width / 2 <= 0.5 + 1e-9
+    assert width >= 0.56 - 1e-9
+    add(w, 2, 0.3, size_y=0.3)  # a second object on the left leaves no 0.56 m gap
+    assert climb_corridor(w, prefer_y_m=0.0) is None

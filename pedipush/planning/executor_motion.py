@@ -1,0 +1,229 @@
+"""The executor's motion helpers: walk routes, stance-change routes, re-observation and retreat paths, stall watch."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hal.types import WalkGoal, WalkState, WalkStatus
+from pedipush.planning.executor_ports import (
+    SE2,
+    ControlFeedback,
+    ControlMode,
+    ControlRequest,
+    FootTrajectory,
+    SegmentPlan,
+)
+from pedipush.planning.executor_types import Phase
+from pedipush.planning.settings_executor import ExecutorSettings
+from pedipush.world.geometry import FloatArray
+from pedipush.world.objects import MovablePrimitive
+from pedipush.world.staircase import Staircase
+
+
+class WalkRoute:
+    """A walk through a list of SE2 goals, each leg one straight walk of the robot's locomotion.
+
+    ``start`` returns the control request for the first leg; ``status(feedback)`` reports RUNNING
+    until the last leg is done, and returns the request for the next leg when one is due.
+    """
+
+    def __init__(self) -> None:
+        self.walk_id = 0
+        self.route: list[SE2] = []
+        self.timeout_s = 0.0
+
+    def start(self, route: list[SE2], timeout_s: float) -> ControlRequest:
+        self.route = list(route[1:])
+        return self.leg(route[0], timeout_s)
+
+    def leg(self, goal: SE2, timeout_s: float) -> ControlRequest:
+        self.walk_id += 1
+        self.timeout_s = timeout_s
+        wg = WalkGoal(goal.x, goal.y, goal.yaw, stairs_mode=True, timeout_s=timeout_s)
+        return ControlRequest(ControlMode.WALK, walk_goal=wg, walk_id=self.walk_id)
+
+    def status(self, feedback: ControlFeedback) -> tuple[WalkStatus, ControlRequest | None]:
+        """(status of the route, the next leg's request when the current leg has just finished)."""
+        if feedback.walk_id != self.walk_id:
+            return WalkStatus(WalkState.RUNNING, "starting"), None
+        status = feedback.walk_status
+        if status.state is WalkState.DONE and self.route:
+            return WalkStatus(WalkState.RUNNING, "next leg"), self.leg(self.route.pop(0), self.timeout_s)
+        return status, None
+
+
+def approach_route(stairs: Staircase | None, pose: SE2 | None, goal: SE2, line_m: float) -> list[SE2]:
+    """Moving between stances near the stairs: back off to the line ``line_m`` in front of the
+    first riser, move sideways there, then step in (a straight walk would sweep the body through
+    objects on the lower treads)."""
+    if stairs is None or pose is None:
+        return [goal]
+    line = -line_m
+    here, there = stairs.to_stair([[pose.x, pose.y, 0.0], [goal.x, goal.y, 0.0]])[:, :2]
+    if abs(here[1] - there[1]) < 0.10 or (here[0] <= line and there[0] <= line):
+        return [goal]
+    a, b = stairs.to_odom([[min(here[0], line), here[1], 0.0], [min(there[0], line), there[1], 0.0]])
+    route = [SE2(float(p[0]), float(p[1]), stairs.yaw) for p in (a, b)]
+    return [*route, goal]
+
+
+def step_back_pose(pose: SE2 | None, stairs: Staircase | None, distance_m: float) -> SE2 | None:
+    """Fallback re-observation pose: back off along the stairs (the push stance is often too
+    close for the camera to see the tread it pushed on)."""
+    if pose is None or stairs is None:
+        return None
+    return SE2(pose.x - distance_m * math.cos(stairs.yaw), pose.y - distance_m * math.sin(stairs.yaw), stairs.yaw)
+
+
+def fallback_retreat(foot: FloatArray, rest: FloatArray, push_dir: FloatArray) -> FootTrajectory:
+    """Return path when the foot is not where the planned one starts (held back by an immovable
+    object, or slipped): back off along the push, lift, go back level at the higher of the two
+    heights (above the rest foothold and the tread the foot was on, so it never sweeps down across
+    a tread nose), then come down vertically onto the rest foothold."""
+    up = np.array([0.0, 0.0, 0.08])
+    back = foot - push_dir * 0.06
+    z_safe = max(float(back[2]), float(rest[2])) + up[2]
+    high_back = np.array([back[0], back[1], z_safe])
+    high_rest = np.array([rest[0], rest[1], z_safe])
+    pts = np.array([foot, back, high_back, high_rest, rest])
+    seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    times = np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / 0.15, 0.2))])
+    return FootTrajectory(times, pts)
+
+
+class StallWatch:
+    """Contact monitoring for the stall test: how long the foot has stayed within ``eps_m`` of
+    where it was when it last moved (reset when contact is lost or a push starts)."""
+
+    def __init__(self, eps_m: float) -> None:
+        self.eps_m = eps_m
+        self._anchor: tuple[float, FloatArray] | None = None
+
+    @property
+    def watching(self) -> bool:
+        return self._anchor is not None
+
+    def reset(self) -> None:
+        self._anchor = None
+
+    def still_for(self, now_s: float) -> float:
+        return 0.0 if self._anchor is None else now_s - self._anchor[0]
+
+    def update(self, now_s: float, foot: FloatArray) -> float:
+        """Feed the foot position (in contact); returns how long it has been still."""
+        if self._anchor is None or float(np.linalg.norm(foot - self._anchor[1])) > self.eps_m:
+            self._anchor = (now_s, np.array(foot))
+            return 0.0
+        return now_s - self._anchor[0]
+
+    def bounded_target(self, now_s: float, target: FloatArray, foot: FloatArray, max_lead_m: float,
+                       hold_lead_m: float) -> FloatArray:
+        """The push target, led by at most ``max_lead_m`` ahead of the measured foot, and by only
+        ``hold_lead_m`` once the foot has stood still in contact for a moment: against an immovable
+        object the push force stays small (contact held) while the stall window runs."""
+        lead_max = hold_lead_m if self.still_for(now_s) > 0.2 else max_lead_m
+        lead = target - foot
+        n = float(np.linalg.norm(lead))
+        return np.asarray(foot + lead * (lead_max / n)) if n > lead_max else target
+
+
+class MotionPhases:
+    """The executor's walking, alignment, tripod-entry, retreat, re-observation and climb phases
+    (mixed into :class:`pedipush.planning.executor.TaskPlanExecutor`, which owns the state)."""
+
+    settings: ExecutorSettings
+    feedback: ControlFeedback
+    request: ControlRequest
+    climbed: bool
+    _walker: WalkRoute
+    _seg: SegmentPlan | None
+    _prim: MovablePrimitive | None
+    _retreat: FootTrajectory | None
+    _push_open: bool
+    _now: float
+    _phase_t0: float
+
+    @property
+    def _elapsed(self) -> float:
+        return self._now - self._phase_t0
+
+    def _go(self, phase: Phase, reason: str) -> None:
+        raise NotImplementedError
+
+    def _fail_task_safely(self, reason: str) -> None:
+        raise NotImplementedError
+
+    def _end_push(self) -> None:
+        raise NotImplementedError
+
+    def _walk(self, x: float, y: float, yaw: float, timeout_s: float) -> None:
+        """Ask the control task to walk (it owns every command to the robot)."""
+        self._walk_route([SE2(x, y, yaw)], timeout_s)
+
+    def _walk_route(self, route: list[SE2], timeout_s: float) -> None:
+        """Walk through ``route`` (each leg a straight SE2 walk of the robot's own locomotion)."""
+        self.request = self._walker.start(route, timeout_s)
+
+    def _walk_status(self) -> WalkStatus:
+        """Status of the latest walk (route): RUNNING until its last leg is reported done."""
+        status, next_leg = self._walker.status(self.feedback)
+        if next_leg is not None:
+            self.request = next_leg
+            self._phase_t0 = self._now  # each leg gets the full timeout
+        return status
+
+    def _on_align(self) -> None:
+        status = self._walk_status()
+        if status.state is WalkState.DONE:
+            assert self._seg is not None
+            self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, self._seg.approach.at(0.0))
+            self._go(Phase.TRIPOD_ENTER, "aligned")
+        elif status.state is WalkState.FAILED:
+            self._fail_task_safely(f"walk failed: {status.reason}")
+        elif self._elapsed > self.settings.walk_timeout_s:
+            self._fail_task_safely("walk timed out")
+
+    def _on_tripod_enter(self) -> None:
+        if self.feedback.tripod_ready:
+            self._go(Phase.APPROACH, "tripod stance established")
+        elif self._elapsed > self.settings.tripod_timeout_s:
+            self._fail_task_safely("could not establish a tripod stance")
+
+    def _on_retreat(self) -> None:
+        assert self._seg is not None and self._prim is not None
+        if self._retreat is None:
+            self._retreat = self._retreat_path()
+        traj = self._retreat
+        self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, traj.at(self._elapsed))
+        if self._elapsed >= traj.duration_s:
+            self._retreat = None
+            if self._push_open:
+                self._push_open = False
+                self._end_push()
+            self.request = ControlRequest(ControlMode.STAND)
+            self._go(Phase.STAND_DOWN, "foot back at the safe stance")
+
+    def _retreat_path(self) -> FootTrajectory:
+        """The planned return path, or :func:`fallback_retreat` when the foot is not where that
+        path starts (held back by an immovable object, or slipped)."""
+        assert self._seg is not None and self._prim is not None
+        planned = self._seg.retreat
+        foot = self.feedback.foot_position
+        if foot is None or float(np.linalg.norm(foot - planned.points[0])) < 0.03:
+            return planned
+        return fallback_retreat(foot, planned.points[-1], self._prim.direction_vec)
+
+    def _on_reobserve(self) -> None:
+        status = self._walk_status()
+        if status.finished or self._elapsed > self.settings.walk_timeout_s:
+            self._go(Phase.OBSERVE, f"re-observation walk {status.state.value}")
+
+    def _on_climb(self) -> None:
+        status = self._walk_status()
+        if status.state is WalkState.DONE:
+            self.climbed = True
+            self._go(Phase.DONE, "climbed the staircase")
+        elif status.state is WalkState.FAILED or self._elapsed > self.settings.climb_timeout_s:
+            self._go(Phase.DONE, f"climb failed: {status.reason or 'timeout'}")

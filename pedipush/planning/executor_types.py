@@ -1,0 +1,54 @@
+"""The Task Plan Executor's vocabulary: phases, task outcomes, per-task records and transitions."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+from pedipush.planning.task_plan import PushTask
+
+
+class Phase(str, enum.Enum):
+    START = "start"
+    NEXT_TASK = "next_task"
+    PLAN_SEGMENT = "plan_segment"
+    ALIGN = "align"
+    TRIPOD_ENTER = "tripod_enter"
+    APPROACH = "approach"
+    PUSH = "push"
+    RETREAT = "retreat"
+    STAND_DOWN = "stand_down"
+    OBSERVE = "observe"
+    REOBSERVE = "reobserve"
+    EVALUATE = "evaluate"
+    CLIMB = "climb"
+    DONE = "done"
+    FAILED = "failed"
+
+
+class TaskOutcome(str, enum.Enum):
+    CLEARED = "cleared"
+    MARKED_STATIC = "marked_static"
+    LOST = "lost"
+    NOT_CLEARED = "not_cleared"
+
+
+@dataclass
+class TaskRecord:
+    """What happened to one task; ``prediction_errors_m`` per push (predicted vs next visual)."""
+
+    task: PushTask
+    outcome: TaskOutcome | None = None
+    reason: str = ""
+    pushes: int = 0
+    retries: int = 0
+    prediction_errors_m: list[float] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Transition:
+    t_s: float
+    source: Phase
+    target: Phase
+    reason: str
+    object_id: int | None

@@ -1,0 +1,349 @@
+"""Push geometry, stance search and leg selection: where the body stands for a push, which leg."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pedipush.planning.legs import (
+    FRONT_LEGS,
+    HIP_X,
+    SHANK_RADIUS_M,
+    STANDING,
+    BodyPose,
+    UnreachableError,
+    check_reach,
+    leg_fk,
+    leg_ik,
+    reach_margin,
+    rest_foot,
+    shank_points,
+    side,
+    standing_height,
+)
+from pedipush.planning.settings import PlanningConfig
+from pedipush.world import MovablePrimitive, PushDirection, Staircase
+from pedipush.world.geometry import FloatArray, OrientedBox, box_iou
+
+#: Spot pitches its body with the stairs; the stance prediction caps it like the walker does
+STANCE_MAX_PITCH_RAD = 0.45
+#: half the robot's lateral extent in the standing pose (outer faces of the legs and feet)
+ROBOT_HALF_WIDTH_M = 0.21
+#: lateral room kept between the legs and a wall (the tripod shifts and yaws the body a little)
+WALL_CLEARANCE_M = 0.06
+# ---------------------------------------------------------------------------- push geometry
+def push_height_z(primitive: MovablePrimitive, cfg: PlanningConfig) -> float:
+    """Foot-centre height of the push: push_height above the object's bottom, below its top."""
+    box = primitive.path[0]
+    return min(box.bottom_z + cfg.push_height_m, box.bottom_z + 0.6 * float(box.size[2]))
+
+
+def _unit(primitive: MovablePrimitive) -> FloatArray:
+    return np.asarray(primitive.direction_vec / np.linalg.norm(primitive.direction_vec))
+
+
+def push_points(primitive: MovablePrimitive, d: npt.ArrayLike, cfg: PlanningConfig) -> FloatArray:
+    """Foot centres (N, 3) at push distances ``d``: the contact point backed off by the radius."""
+    d = np.atleast_1d(np.asarray(d, dtype=np.float64))
+    u = primitive.direction_vec / np.linalg.norm(primitive.direction_vec)
+    p = primitive.start + d[:, None] * u - cfg.foot_radius_m * u
+    p[:, 2] = push_height_z(primitive, cfg)
+    return np.asarray(p)
+
+
+@dataclass(frozen=True)
+class PushSegment:
+    """The part [d0, d1] of a primitive one stance reaches, and the stance for the next part."""
+
+    leg: str
+    body: BodyPose
+    d0_m: float
+    d1_m: float
+    margin_rad: float
+    next_body: BodyPose | None  # None when d1 reaches the primitive's end
+
+    @property
+    def length_m(self) -> float:
+        return self.d1_m - self.d0_m
+
+
+def shank_clearance(stairs: Staircase | None, points_odom: npt.ArrayLike) -> FloatArray:
+    """Signed distance (...,) of odom points to the staircase's side profile (treads, risers, the
+    tread noses), negative inside the steps; points beside the treads see only the ground plane."""
+    pts = np.asarray(points_odom, dtype=np.float64)
+    flat = pts.reshape(-1, 3)
+    if stairs is None:
+        return np.asarray(flat[:, 2]).reshape(pts.shape[:-1])
+    p = stairs.to_stair(flat)
+    n = stairs.total_steps or max(stairs.steps_seen, 1)
+    run, rise = stairs.run_m, stairs.rise_m
+    # profile polyline in (x, z): ground, then riser k and tread k for k = 1..n, then the landing
+    xs = [-10.0, 0.0]
+    zs = [0.0, 0.0]
+    for k in range(1, n + 1):
+        xs += [(k - 1) * run, k * run]
+        zs += [k * rise, k * rise]
+    xs[-1] += 10.0
+    a = np.column_stack([xs[:-1], zs[:-1]])
+    b = np.column_stack([xs[1:], zs[1:]])
+    q = p[:, [0, 2]]
+    ab = b - a
+    t = np.clip(np.einsum("nsk,sk->ns", q[:, None, :] - a[None], ab) / np.einsum("sk,sk->s", ab, ab), 0.0, 1.0)
+    d = np.linalg.norm(q[:, None, :] - (a[None] + t[..., None] * ab[None]), axis=2).min(axis=1)
+    idx = np.clip(np.floor(p[:, 0] / run).astype(int) + 1, 0, n)
+    support = np.where(p[:, 0] < 0, 0.0, idx * rise)
+    d = np.where(p[:, 2] < support, -d, d)
+    half = stairs.width_m / 2
+    beside = np.abs(p[:, 1] - stairs.y_center_m) > half
+    return np.asarray(np.where(beside, p[:, 2], d)).reshape(pts.shape[:-1])
+
+
+def shank_margin(leg: str, body: BodyPose, feet_odom: npt.ArrayLike, stairs: Staircase | None,
+                 cfg: PlanningConfig) -> FloatArray:
+    """Clearance (N,) of the lower leg to the steps for foot centres ``feet_odom``, less the
+    capsule radius, plus the allowed graze ``shin_graze_m``: negative when the shin would press
+    on a tread nose."""
+    if stairs is None:
+        return np.full(len(np.atleast_2d(feet_odom)), np.inf)
+    c = shank_clearance(stairs, shank_points(leg, body, feet_odom))
+    return np.asarray(c.min(axis=1) - SHANK_RADIUS_M + cfg.shin_graze_m)
+
+
+def reachable_segment(primitive: MovablePrimitive, leg: str, body: BodyPose, cfg: PlanningConfig,
+                      d0_m: float = 0.0, step_m: float = 0.005, d_max_m: float | None = None,
+                      stairs: Staircase | None = None) -> PushSegment:
+    """Longest push from ``d0_m`` the leg reaches from ``body`` (≤ max_push_segment_m, ≤ ``d_max_m``).
+
+    With ``stairs`` and ``cfg.stance_on_terrain`` the lower leg must also stay clear of the steps
+    along the push (on steep stairs the shin of a foot pushing on the next tread comes down onto
+    that tread's nose).
+    The next stance is ``body`` translated along the push by the segment length, so the next
+    segment starts where this one started relative to the body (re-alignment between pushes).
+    """
+    total = primitive.length_m if d_max_m is None else min(primitive.length_m, d_max_m)
+    if d0_m >= total - 1e-9:
+        raise ValueError(f"segment start {d0_m:.3f} m is at or past the primitive's end ({total:.3f} m)")
+    end = min(total, d0_m + cfg.max_push_segment_m)
+    d = np.append(np.arange(d0_m, end, step_m), end)
+    pts = push_points(primitive, d, cfg)
+    back = pts - cfg.standoff_m * _unit(primitive)
+    check_reach(leg, body, back[:1], cfg, "pre-contact point")
+    check_reach(leg, body, pts[:1], cfg, "push start")
+    # a segment may end at d when the push point and the retreat point behind it are reachable
+    m = np.minimum(reach_margin(leg, body, pts, cfg), reach_margin(leg, body, back, cfg))
+    ok = m >= cfg.min_reach_margin_rad
+    if stairs is not None and cfg.stance_on_terrain:
+        shin = np.minimum(shank_margin(leg, body, pts, stairs, cfg), shank_margin(leg, body, back, stairs, cfg))
+        if shin[0] < 0:
+            raise UnreachableError(f"push from {d0_m:.3f} m: the {leg} shin would press "
+                                   f"{cfg.shin_graze_m - shin[0]:.3f} m into a tread nose")
+        ok &= shin >= 0
+    n_ok = int(np.argmin(ok)) if not ok.all() else len(d)
+    d1 = float(d[n_ok - 1])
+    if d1 - d0_m < 2 * step_m:
+        raise UnreachableError(f"push from {d0_m:.3f} m: the {leg} leg reaches only {d1 - d0_m:.3f} m of it "
+                               f"from this stance (reach margin or shin clearance runs out)")
+    nxt = None
+    if d1 < total - 1e-6:
+        nxt = body.shifted((primitive.direction_vec * (d1 - d0_m))[:2])
+    return PushSegment(leg, body, d0_m, d1, float(m[:n_ok].min()), nxt)
+
+
+def terrain_z(stairs: Staircase | None, xy: npt.ArrayLike, ground_z: float = 0.0) -> float:
+    """Support height under an odom point: a tread when on the staircase, else the ground."""
+    if stairs is None:
+        return ground_z
+    ground_z = float(stairs.origin[2])
+    p = stairs.to_stair([[*np.asarray(xy, dtype=np.float64)[:2], 0.0]])[0]
+    i = stairs.tread_index_at(float(p[0]))
+    y_lo, y_hi = stairs.lateral_extent(max(i, 1))
+    if i == 0 or not (y_lo <= p[1] <= y_hi):
+        return ground_z
+    return stairs.tread_height(i)
+
+
+#: Spot keeps its feet off tread edges: a foot moves along the walk by one of these shifts until
+#: the support is flat EDGE_MARGIN_M either side (the sim's walker does the same)
+FOOT_SHIFTS_M = (0.0, 0.03, -0.03, 0.06, -0.06, 0.09, -0.09, 0.12, -0.12)
+EDGE_MARGIN_M = 0.06
+
+
+def foothold(stairs: Staircase | None, xy: npt.ArrayLike, yaw: float, ground_z: float = 0.0) -> FloatArray:
+    """(x, y, support z) where a standing foot nominally at ``xy`` lands, off the tread edges."""
+    p = np.asarray(xy, dtype=np.float64)[:2]
+    u = np.array([math.cos(yaw), math.sin(yaw)])
+    for shift in FOOT_SHIFTS_M:
+        q = p + shift * u
+        h = terrain_z(stairs, q, ground_z)
+        if all(abs(terrain_z(stairs, q + e * u, ground_z) - h) < 0.005 for e in (-EDGE_MARGIN_M, EDGE_MARGIN_M)):
+            return np.array([q[0], q[1], h])
+    return np.array([p[0], p[1], terrain_z(stairs, p, ground_z)])
+
+
+def stance_pose(stairs: Staircase | None, x: float, y: float, yaw: float, ground_z: float,
+                cfg: PlanningConfig) -> BodyPose:
+    """The standing body pose at (x, y, yaw). With ``cfg.stance_on_terrain`` each foot is on its
+    :func:`foothold`, the body at standing height over the mean foot height and pitched with the
+    terrain between the front and the hind feet (how Spot, and the sim's walker, stand on stairs);
+    otherwise the body is level at standing height over the front feet's support."""
+    flat = BodyPose(x, y, yaw, 0.0)
+    if not cfg.stance_on_terrain:
+        front_z = max(terrain_z(stairs, rest_foot(f, flat), ground_z) for f in FRONT_LEGS)
+        return BodyPose(x, y, yaw, front_z + standing_height(cfg))
+    nominal = leg_fk("fl", STANDING)[0]
+    feet_b = np.array([nominal * [1.0, s, 1.0] - [dx, 0.0, 0.0] for dx in (0.0, 2 * HIP_X) for s in (1.0, -1.0)])
+    z = np.array([foothold(stairs, p, yaw, ground_z)[2] for p in flat.to_odom(feet_b)])
+    front, hind = float(z[:2].mean()), float(z[2:].mean())
+    pitch = float(np.clip(-math.atan2(front - hind, 2 * HIP_X), -STANCE_MAX_PITCH_RAD, STANCE_MAX_PITCH_RAD))
+    return BodyPose(x, y, yaw, float(z.mean()) + standing_height(cfg), pitch)
+
+
+def stance_rest_foot(leg: str, body: BodyPose, stairs: Staircase | None, cfg: PlanningConfig,
+                     ground_z: float = 0.0) -> FloatArray:
+    """Centre (odom) of ``leg``'s foot standing at ``body``: on its foothold, off the tread edges
+    (with ``cfg.stance_on_terrain``; else at its nominal spot, on the support below)."""
+    if not cfg.stance_on_terrain:
+        rest = rest_foot(leg, body)
+        rest[2] = max(rest[2], terrain_z(stairs, rest, ground_z) + cfg.foot_radius_m)
+        return rest
+    f = foothold(stairs, rest_foot(leg, body), body.yaw, ground_z)
+    return np.array([f[0], f[1], f[2] + cfg.foot_radius_m])
+
+
+def stance_for(primitive: MovablePrimitive, leg: str, stairs: Staircase | None, cfg: PlanningConfig,
+               d0_m: float = 0.0, foothold_free: Callable[[FloatArray], bool] | None = None,
+               d_max_m: float | None = None,
+               body_free: Callable[[BodyPose], bool] | None = None) -> PushSegment:
+    """Body pose facing up the stairs that gives ``leg`` the longest, then widest-margin push.
+
+    Searches the body's lateral offset (and ±6 cm along the stairs); the body stands about
+    ``foot_ahead_m`` behind the contact point, posed on the terrain by :func:`stance_pose`
+    (pitched on stairs). ``foothold_free(foot_centre)`` rejects stances whose front feet would
+    stand in or under an object; ``body_free(body)`` those whose body would touch something.
+    """
+    left = primitive.direction_vec * (1.0 if primitive.direction is PushDirection.LEFT else -1.0)
+    yaw = stairs.yaw if stairs is not None else math.atan2(left[1], left[0]) - math.pi / 2
+    fwd = np.array([math.cos(yaw), math.sin(yaw)])
+    lat = np.array([-fwd[1], fwd[0]])
+    d_end = min(primitive.length_m if d_max_m is None else d_max_m, d0_m + cfg.max_push_segment_m)
+    mid = push_points(primitive, [(d0_m + d_end) / 2], cfg)[0, :2]
+    ground = primitive.path[0].bottom_z
+    bodies: list[BodyPose] = []
+    for ahead, off in itertools.product((0.0, -0.06, 0.06), np.arange(-0.45, 0.451, 0.015)):
+        xy = mid - (cfg.foot_ahead_m + ahead) * fwd + off * lat
+        bodies.append(stance_pose(stairs, float(xy[0]), float(xy[1]), yaw, ground, cfg))
+    # one batched IK rejects the stances that cannot reach the pre-contact point, the push start
+    # or the lifted rest foot, before the per-stance checks
+    p0 = push_points(primitive, [d0_m], cfg)[0]
+    key_pts = np.array([p0, p0 - cfg.standoff_m * _unit(primitive)])
+    lift = np.array([0.0, 0.0, cfg.lift_m])
+    local = np.stack([b.to_body(np.vstack([key_pts, stance_rest_foot(leg, b, stairs, cfg, ground) + lift]))
+                      for b in bodies])
+    _, m = leg_ik(leg, local.reshape(-1, 3))
+    inward = cfg.max_inward_m + side(leg) * local.reshape(-1, 3)[:, 1]
+    m = np.where(inward < 0, np.minimum(m, inward), m).reshape(len(bodies), 3)
+    feasible = (m >= cfg.min_reach_margin_rad).all(axis=1)
+    best: tuple[tuple[float, float], PushSegment] | None = None
+    reasons: list[str] = []
+    if not feasible.any():
+        k = int(np.argmax(m.min(axis=1)))
+        what = ("push start", "pre-contact point", "lifted rest foot")[int(np.argmin(m[k]))]
+        raise UnreachableError(f"no body pose gives the {leg} leg this push: the {what} stays out of "
+                               f"reach (best margin {m[k].min():+.3f} rad < {cfg.min_reach_margin_rad})")
+    for body in (bodies[int(k)] for k in np.flatnonzero(feasible)):
+        if foothold_free is not None and not all(foothold_free(stance_rest_foot(f, body, stairs, cfg, ground))
+                                                 for f in FRONT_LEGS):
+            continue
+        if body_free is not None and not body_free(body):
+            reasons.append("the body would touch an object or a wall")
+            continue
+        try:
+            seg = reachable_segment(primitive, leg, body, cfg, d0_m, d_max_m=d_max_m, stairs=stairs)
+        except UnreachableError as e:
+            reasons.append(e.reason)
+            continue
+        key = (round(seg.length_m, 2), seg.margin_rad)
+        if best is None or key > best[0]:
+            best = (key, seg)
+    if best is None:
+        why = reasons[len(reasons) // 2] if reasons else "every stance's footholds are blocked"
+        raise UnreachableError(f"no body pose gives the {leg} leg this push ({why})")
+    return best[1]
+
+
+#: Spot's body box (length, width, height) and the clearance kept from objects when standing
+BODY_SIZE_M = (0.84, 0.24, 0.18)
+BODY_CLEARANCE_M = 0.04
+
+
+def body_clear_of(boxes: Sequence[OrientedBox], stairs: Staircase | None = None) -> Callable[[BodyPose], bool]:
+    """Test for a stance: the body box (grown by BODY_CLEARANCE_M) intersects none of ``boxes``,
+    and with ``stairs`` the legs keep WALL_CLEARANCE_M from the staircase's walls."""
+    size = np.array(BODY_SIZE_M) + 2 * BODY_CLEARANCE_M
+
+    def free(body: BodyPose) -> bool:
+        if stairs is not None and (stairs.wall_left or stairs.wall_right):
+            y = float(stairs.to_stair([[body.x, body.y, 0.0]])[0, 1]) - stairs.y_center_m
+            room = stairs.width_m / 2 - ROBOT_HALF_WIDTH_M - WALL_CLEARANCE_M
+            if (stairs.wall_left and y > room) or (stairs.wall_right and y < -room):
+                return False
+        mine = OrientedBox(np.array([body.x, body.y, body.z]), size, body.yaw)
+        return all(box_iou(mine, b) == 0.0 for b in boxes)
+
+    return free
+
+
+def preferred_leg(direction: PushDirection) -> str:
+    """Pushing left is a right-leg sweep toward the centre, and vice versa."""
+    return "fr" if direction is PushDirection.LEFT else "fl"
+
+
+#: segments this close in length count as equally long when choosing the leg
+SAME_LENGTH_M = 0.01
+
+
+def _best(segs: list[PushSegment], primitive: MovablePrimitive, cfg: PlanningConfig) -> PushSegment:
+    """The longest segment (within SAME_LENGTH_M), then the widest reach margin, with a bonus for
+    the leg on the far side of the push."""
+    longest = max(s.length_m for s in segs)
+    pref = preferred_leg(primitive.direction)
+    near = [s for s in segs if s.length_m >= longest - SAME_LENGTH_M]
+    return max(near, key=lambda s: s.margin_rad + (cfg.leg_preference_rad if s.leg == pref else 0.0))
+
+
+def select_leg(primitive: MovablePrimitive, body: BodyPose, cfg: PlanningConfig,
+               d0_m: float = 0.0, d_max_m: float | None = None,
+               stairs: Staircase | None = None) -> PushSegment:
+    """The front leg covering the most of the push from this stance, then the largest margin."""
+    segs: list[PushSegment] = []
+    reasons: list[str] = []
+    for leg in FRONT_LEGS:
+        try:
+            segs.append(reachable_segment(primitive, leg, body, cfg, d0_m, d_max_m=d_max_m, stairs=stairs))
+        except UnreachableError as e:
+            reasons.append(f"{leg}: {e.reason}")
+    if not segs:
+        raise UnreachableError("no front leg reaches the push from this stance — " + "; ".join(reasons))
+    return _best(segs, primitive, cfg)
+
+
+def choose_stance(primitive: MovablePrimitive, stairs: Staircase | None, cfg: PlanningConfig,
+                  d0_m: float = 0.0, foothold_free: Callable[[FloatArray], bool] | None = None,
+                  d_max_m: float | None = None,
+                  body_free: Callable[[BodyPose], bool] | None = None) -> PushSegment:
+    """Leg and body pose (alignment target) for the push from ``d0_m``: best of both front legs."""
+    segs: list[PushSegment] = []
+    reasons: list[str] = []
+    for leg in FRONT_LEGS:
+        try:
+            segs.append(stance_for(primitive, leg, stairs, cfg, d0_m, foothold_free, d_max_m, body_free))
+        except UnreachableError as e:
+            reasons.append(f"{leg}: {e.reason}")
+    if not segs:
+        raise UnreachableError("no stance reaches the push — " + "; ".join(reasons))
+    return _best(segs, primitive, cfg)

@@ -1,0 +1,112 @@
+"""Stance model on stairs: footholds off the edges, pitch, tripod raise, shin clearance, walls."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pedipush.config import load_scene
+from pedipush.planning.foot_path_worlds import straight_primitive, world_from_scene
+from pedipush.planning.legs import (
+    SHANK,
+    BodyPose,
+    UnreachableError,
+    leg_fk,
+    leg_ik,
+    leg_knee,
+    reach_margin,
+    reach_margin_point,
+)
+from pedipush.planning.settings import PlanningConfig
+from pedipush.planning.stance import (
+    HIP_X,
+    body_clear_of,
+    foothold,
+    push_points,
+    reachable_segment,
+    shank_clearance,
+    shank_margin,
+    stance_pose,
+)
+from pedipush.world import PushDirection, Staircase
+
+CFG = PlanningConfig(stance_on_terrain=True)
+
+
+def steep(sides: str = "open") -> Staircase:
+    return Staircase(1, np.array([1.2, 0.0, 0.0]), 0.0, 0.21, 0.25, 0.9, 8, wall_right=sides == "wall_right",
+                     total_steps=8)
+
+
+def test_pitched_body_pose_round_trips_and_the_scalar_reach_agrees() -> None:
+    body = BodyPose(0.9, -0.2, 0.3, 0.55, -0.33)
+    pts = np.random.default_rng(0).uniform([1.2, -0.4, 0.2], [1.6, 0.2, 0.6], (20, 3))
+    assert np.allclose(body.to_odom(body.to_body(pts)), pts)
+    assert np.allclose(body.matrix()[:3, :3] @ body.matrix()[:3, :3].T, np.eye(3))
+    vec = reach_margin("fl", body, pts, CFG)
+    assert np.allclose(vec, [reach_margin_point("fl", body, tuple(p), CFG) for p in pts], atol=1e-9)
+    # nose up (pitch < 0): a point straight ahead in the body frame lies above the body in odom
+    assert body.to_odom([[0.5, 0.0, 0.0]])[0, 2] > body.z + 0.1
+
+
+def test_knee_is_one_shank_from_the_foot() -> None:
+    q = np.array([[0.1, 0.9, -1.6], [-0.2, 0.4, -2.2], [0.0, 1.04, -1.8]])
+    for leg in ("fl", "fr"):
+        foot, knee = leg_fk(leg, q), leg_knee(leg, q)
+        assert np.allclose(np.linalg.norm(foot - knee, axis=1), SHANK)
+        q2, _ = leg_ik(leg, foot)
+        assert np.allclose(leg_knee(leg, q2), knee, atol=1e-6)
+
+
+def test_footholds_stay_off_tread_edges() -> None:
+    s = steep()
+    f = foothold(s, [1.22, 0.0], 0.0)  # nominally 2 cm onto tread 1: moved 6 cm clear of both edges
+    x = float(f[0]) - 1.2
+    assert (f[2] == pytest.approx(0.21) and 0.06 <= x <= 0.25 - 0.06) or (f[2] == 0.0 and x <= -0.06)
+
+
+def test_stance_with_front_feet_a_tread_up_is_pitched() -> None:
+    s = steep()
+    body = stance_pose(s, 0.97, -0.17, 0.0, 0.0, CFG)
+    assert -body.pitch == pytest.approx(math.atan2(0.21, 2 * HIP_X), abs=1e-6)  # nose up by the rise
+    flat = stance_pose(s, 0.5, 0.0, 0.0, 0.0, CFG)  # all four feet on the ground
+    assert flat.pitch == 0.0
+    assert body.z - flat.z == pytest.approx(0.21 / 2)  # over the mean foot height
+
+
+def test_shank_clearance_is_signed_around_the_nose() -> None:
+    s = steep()
+    nose = np.array([1.2 + 0.25, 0.0, 0.42])  # nose of tread 2
+    offsets = np.array([[0.0, 0.0, 0.05], [-0.05, 0.0, 0.0], [0.05, 0.0, -0.02]])  # above, in front, inside
+    c = shank_clearance(s, nose + offsets)
+    assert c[0] == pytest.approx(0.05) and c[1] == pytest.approx(0.05) and c[2] < 0
+    beside = shank_clearance(s, np.array([[1.5, 0.6, 0.1]]))  # beside the stairs: only the ground counts
+    assert beside[0] == pytest.approx(0.1)
+
+
+def test_shin_limits_the_push_on_steep_stairs_and_a_higher_body_would_clear_it() -> None:
+    """The steep scene's tread-2 box pushed right from a stance on tread 1 (the failing case of the
+    last session): at standing height the shin comes down on tread 2's nose part-way through the
+    push, so the segment ends there; the same stance 6 cm higher keeps the shin clear throughout."""
+    w = world_from_scene(load_scene("configs/scenes/steep-rock-box.yaml"))
+    prim = straight_primitive(w, 2, PushDirection.RIGHT, 2)
+    body = stance_pose(w.staircase, 0.965, -0.17, 0.0, 0.0, CFG)
+    high = BodyPose(body.x, body.y, body.yaw, body.z + 0.06, body.pitch)
+    pts = push_points(prim, np.linspace(0.0, prim.length_m, 12), CFG)
+    assert shank_margin("fl", body, pts, w.staircase, CFG).min() < 0
+    assert shank_margin("fl", high, pts, w.staircase, CFG).min() >= 0
+    short = reachable_segment(prim, "fl", body, CFG, stairs=w.staircase)
+    assert short.length_m < prim.length_m - 0.1
+    assert reachable_segment(prim, "fl", high, CFG, stairs=w.staircase).length_m == pytest.approx(prim.length_m)
+    with pytest.raises(UnreachableError, match="shin would press"):
+        reachable_segment(prim, "fl", body, CFG, d0_m=short.d1_m + 0.02, stairs=w.staircase)
+
+
+def test_stances_keep_the_legs_off_the_walls() -> None:
+    s = steep("wall_right")
+    free = body_clear_of([], s)
+    assert free(BodyPose(0.9, -0.15, 0.0, 0.46))
+    assert not free(BodyPose(0.9, -0.21, 0.0, 0.46))  # right legs within 6 cm of the wall at -0.45
+    assert body_clear_of([], steep())(BodyPose(0.9, -0.21, 0.0, 0.46))  # open sides: no wall
