@@ -77,9 +77,13 @@ def setup_logging(verbose: bool) -> None:
         level = getattr(logging, os.environ["PEDIPUSH_LOG"].upper(), level)
     from rich.logging import RichHandler
 
+    from pedipush.logs import RepeatFilter
+
+    handler = RichHandler(console=console, show_path=False)
+    handler.addFilter(RepeatFilter())  # a warning repeated every frame shows once per 10 s, with a count
     logging.basicConfig(
         level=level,
-        handlers=[RichHandler(console=console, show_path=False)],
+        handlers=[handler],
         format="%(name)s: %(message)s",
         force=True,
     )

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import logging
 import multiprocessing as mp
-import os
-import signal
 import threading
 import weakref
 from multiprocessing.connection import Connection
@@ -17,6 +15,7 @@ import numpy as np
 
 from hal.errors import BackendError
 from hal.types import FloatArray, PointCloudFrame
+from pedipush.logs import child_process_init
 from pedipush.scene import CameraSpec
 
 log = logging.getLogger(__name__)
@@ -49,7 +48,7 @@ class CameraRenderProcess:
         state = (data.qpos.copy(), data.mocap_pos.copy(), data.mocap_quat.copy())
         self._proc: Any = ctx.Process(target=render_main, name="sim-camera", daemon=True,
                                       args=(child, self._shm.name, model, state, spec, rate_hz, camera_kw, seed,
-                                            nice))
+                                            nice, logging.getLogger().getEffectiveLevel()))
         self._proc.start()
         child.close()
         self._conn: Connection = parent
@@ -142,13 +141,12 @@ class _StateWorld:
 
 
 def render_main(conn: Connection, shm_name: str, model: mujoco.MjModel, state: tuple[FloatArray, ...],
-                spec: CameraSpec, rate_hz: float, camera_kw: dict[str, Any], seed: int, nice: int) -> None:
+                spec: CameraSpec, rate_hz: float, camera_kw: dict[str, Any], seed: int, nice: int,
+                log_level: int = logging.WARNING) -> None:
     """The child: a SimZedCamera over its own MjData; one frame per request until told to stop."""
     from sim_backend.camera import SimZedCamera
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us
-    if nice:
-        os.nice(nice)
+    child_process_init("sim camera", nice, log_level)
     shm = SharedMemory(name=shm_name)
     try:
         world = _StateWorld(model)

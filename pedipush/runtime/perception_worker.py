@@ -6,7 +6,6 @@ import dataclasses
 import logging
 import multiprocessing as mp
 import os
-import signal
 import time
 import weakref
 from collections.abc import Callable
@@ -19,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hal.types import PointCloudFrame
+from pedipush.logs import child_process_init
 from pedipush.perception.settings import PerceptionConfig
 from pedipush.runtime.settings import StartMethod
 
@@ -110,7 +110,8 @@ class PerceptionWorker:
         self._shm = SharedMemory(create=True, size=self.capacity * 3 * 4)
         parent, child = ctx.Pipe(duplex=True)
         self._proc = ctx.Process(target=worker_main, name="pedipush-perception", daemon=True,
-                                 args=(child, self._shm.name, self.capacity, self.cfg, self.factory, self.nice))
+                                 args=(child, self._shm.name, self.capacity, self.cfg, self.factory, self.nice,
+                                       logging.getLogger().getEffectiveLevel()))
         self._proc.start()
         child.close()  # the child holds the only other end: its death is an EOF here, ours one there
         self._conn = parent
@@ -253,11 +254,9 @@ def _shutdown(proc: Any, conn: Connection, shm: SharedMemory) -> None:
 
 # ---------------------------------------------------------------------- child process
 def worker_main(conn: Connection, shm_name: str, capacity: int, cfg: PerceptionConfig,
-                factory: Callable[[PerceptionConfig], _Processor], nice: int) -> None:
+                factory: Callable[[PerceptionConfig], _Processor], nice: int, log_level: int = logging.WARNING) -> None:
     """The child: build the pipeline, then answer frames until told to stop or the parent is gone."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle (it stops us)
-    if nice:
-        os.nice(nice)
+    child_process_init("perception", nice, log_level)
     shm: SharedMemory | None = None
     try:
         shm = SharedMemory(name=shm_name)

@@ -10,7 +10,6 @@ import multiprocessing as mp
 import os
 import pickle
 import queue
-import signal
 import time
 import weakref
 from pathlib import Path
@@ -19,6 +18,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from hal.types import PointCloudFrame, RobotState
+from pedipush.logs import child_process_init
 from pedipush.runtime.drawing import WorldLike
 from pedipush.runtime.recorder import Recorder, WorldView, cloud_sample, event_line, json_default, world_boxes
 from pedipush.runtime.settings import StartMethod
@@ -56,7 +56,8 @@ class RecorderProcess:
         self._q: Any = ctx.Queue(maxsize=queue_size)
         self._done: Any = ctx.Event()
         self._proc: Any = ctx.Process(target=recorder_main, name="pedipush-recorder", daemon=True,
-                                      args=(self._q, self._done, str(self.out_dir), rerun, nice))
+                                      args=(self._q, self._done, str(self.out_dir), rerun, nice,
+                                            logging.getLogger().getEffectiveLevel()))
         self._proc.start()
         self._finalizer = weakref.finalize(self, _stop, self._proc, self._q, 5.0)
         log.info("recorder process started (pid %d) for %s", self._proc.pid, self.out_dir)
@@ -180,11 +181,9 @@ def _stop(proc: Any, q: Any, grace_s: float) -> None:
 
 
 # ---------------------------------------------------------------------- child process
-def recorder_main(q: Any, done: Any, out_dir: str, rerun: bool, nice: int) -> None:
+def recorder_main(q: Any, done: Any, out_dir: str, rerun: bool, nice: int, log_level: int = logging.WARNING) -> None:
     """The child: write what arrives until "finish" (or the parent is gone)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops us
-    if nice:
-        os.nice(nice)
+    child_process_init("recorder", nice, log_level)
     import matplotlib
 
     matplotlib.use("Agg")
