@@ -1,11 +1,8 @@
-"""Logging helpers: fold repeated messages, and set up a spawned child process like its parent."""
+"""Logging helpers: fold a message repeated every cycle into one line with a count."""
 
 from __future__ import annotations
 
 import logging
-import os
-import signal
-import sys
 import time
 from collections.abc import Callable
 
@@ -37,17 +34,3 @@ class RepeatFilter(logging.Filter):
         self._seen[key] = (now, 0)
         return True
 
-
-def child_process_init(name: str, nice: int, log_level: int) -> None:
-    """First lines of a spawned helper process: Ctrl-C is the parent's, lower priority, log to stderr.
-
-    A spawned child starts with unconfigured logging (Python's bare last-resort handler); this
-    gives it the parent's level, a prefix naming the process, and the repeat filter.
-    """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
-    if nice:
-        os.nice(nice)
-    handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(logging.Formatter(f"%(levelname)-7s [{name} %(process)d] %(name)s: %(message)s"))
-    handler.addFilter(RepeatFilter())
-    logging.basicConfig(level=log_level, handlers=[handler], force=True)

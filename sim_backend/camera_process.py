@@ -15,7 +15,7 @@ import numpy as np
 
 from hal.errors import BackendError
 from hal.types import FloatArray, PointCloudFrame
-from pedipush.logs import child_process_init
+from pedipush.runtime.child import child_process_init, stop_with_shared_block
 from pedipush.scene import CameraSpec
 
 log = logging.getLogger(__name__)
@@ -99,26 +99,7 @@ class CameraRenderProcess:
 
 
 def _shutdown(proc: Any, conn: Connection, shm: SharedMemory) -> None:
-    try:
-        if proc.is_alive():
-            try:
-                conn.send(("stop",))
-            except OSError:
-                pass
-            proc.join(STOP_GRACE_S)
-            if proc.is_alive():
-                proc.terminate()
-                proc.join(STOP_GRACE_S)
-            if proc.is_alive():
-                proc.kill()
-                proc.join(STOP_GRACE_S)
-    finally:
-        conn.close()
-        shm.close()
-        try:
-            shm.unlink()
-        except FileNotFoundError:
-            pass
+    stop_with_shared_block(proc, conn, shm, STOP_GRACE_S, "sim camera process")
 
 
 class _StateWorld:

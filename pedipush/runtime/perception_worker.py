@@ -18,8 +18,8 @@ import numpy as np
 import numpy.typing as npt
 
 from hal.types import PointCloudFrame
-from pedipush.logs import child_process_init
 from pedipush.perception.settings import PerceptionConfig
+from pedipush.runtime.child import child_process_init, stop_with_shared_block
 from pedipush.runtime.settings import StartMethod
 
 log = logging.getLogger(__name__)
@@ -228,28 +228,8 @@ class PerceptionWorker:
 
 def _shutdown(proc: Any, conn: Connection, shm: SharedMemory) -> None:
     """Stop message → terminate → kill; then close the pipe and free the shared block."""
-    try:
-        if proc.is_alive():
-            try:
-                conn.send(("stop",))
-            except OSError:
-                pass  # already gone: the join below returns at once
-            proc.join(STOP_GRACE_S)
-            if proc.is_alive():
-                log.warning("perception worker (pid %d) ignored stop; terminating", proc.pid)
-                proc.terminate()
-                proc.join(STOP_GRACE_S)
-            if proc.is_alive():
-                proc.kill()
-                proc.join(STOP_GRACE_S)
-        log.info("perception worker (pid %s) stopped, exit code %s", proc.pid, proc.exitcode)
-    finally:
-        conn.close()
-        shm.close()
-        try:
-            shm.unlink()
-        except FileNotFoundError:
-            pass
+    stop_with_shared_block(proc, conn, shm, STOP_GRACE_S, "perception worker")
+    log.info("perception worker (pid %s) stopped, exit code %s", proc.pid, proc.exitcode)
 
 
 # ---------------------------------------------------------------------- child process

@@ -18,7 +18,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from hal.types import PointCloudFrame, RobotState
-from pedipush.logs import child_process_init
+from pedipush.runtime.child import child_process_init, stop_child
 from pedipush.runtime.drawing import WorldLike
 from pedipush.runtime.recorder import Recorder, WorldView, cloud_sample, event_line, json_default, world_boxes
 from pedipush.runtime.settings import StartMethod
@@ -164,18 +164,13 @@ class RecorderProcess:
 
 def _stop(proc: Any, q: Any, grace_s: float) -> None:
     """Finalizer: ask the child to stop, then terminate and kill it; release the queue."""
-    if proc.is_alive():
+    def ask() -> None:
         try:
             q.put_nowait(pickle.dumps(("finish",)))
-        except (queue.Full, ValueError, OSError):
-            pass
-        proc.join(grace_s)
-        if proc.is_alive():
-            proc.terminate()
-            proc.join(grace_s)
-        if proc.is_alive():
-            proc.kill()
-            proc.join(grace_s)
+        except queue.Full:
+            pass  # the child is not reading: terminate follows
+
+    stop_child(proc, ask, grace_s, "recorder process")
     q.cancel_join_thread()  # the child is gone: nothing would read what is still buffered
     q.close()
 
