@@ -197,8 +197,8 @@ def measure_sides(
     steps: dict[int, tuple[float, float, float, float, float]] = {}
     for i, (h, lo, hi, xl, xh) in raw.items():
         # an edge outside the field of view is unknown (NaN), a walled one is the wall plane
-        lo = edges[-1].get(i, math.nan) if i in edges[-1] else math.nan
-        hi = edges[+1].get(i, math.nan) if i in edges[+1] else math.nan
+        lo = edges[-1].get(i, math.nan)
+        hi = edges[+1].get(i, math.nan)
         steps[i] = (h, lo - vc, hi - vc, xl, xh)
     origin = np.array([u0 * c - vc * s, u0 * s + vc * c, z0])
     sig.setdefault("rise", 0.01)

@@ -120,7 +120,7 @@ class Scheduler:
 
     # ------------------------------------------------------------------ realtime
     def run_realtime(self, should_stop: Callable[[], bool], timeout_s: float,
-                     thread_init: Callable[[str], None] | None = None) -> float:
+                     thread_init: Callable[[str], object] | None = None) -> float:
         """Control and perception groups on their own threads, the rest here.
 
         ``thread_init(group)`` runs first in each group's thread (e.g. its scheduling priority).
@@ -154,7 +154,7 @@ class Scheduler:
         return self.clock.now_s()
 
     def _thread_loop(self, group: str, tasks: list[Task], timeout_s: float,
-                     thread_init: Callable[[str], None] | None = None) -> None:
+                     thread_init: Callable[[str], object] | None = None) -> None:
         try:
             if thread_init is not None:
                 thread_init(group)

@@ -242,9 +242,8 @@ class PushSession:
             if self.perception_task.failure:
                 pass  # nothing ran: the robot was never commanded; the run ends with the reason
             elif self.realtime:
-                rt = self.cfg.runtime.realtime
                 freeze_heap()  # no full-heap GC pause in the control thread
-                raised = make_thread_realtime(rt.executor_sched, rt.executor_priority, "executor")
+                raised = self._thread_init("executor")  # this (main) thread runs the executor group
                 try:
                     sched.run_realtime(should_stop, self.opts.timeout_s, thread_init=self._thread_init)
                 finally:
@@ -283,12 +282,12 @@ class PushSession:
             out_dir=self.opts.out_dir,
         )
 
-    def _thread_init(self, group: str) -> None:
+    def _thread_init(self, group: str) -> bool:
+        """The calling thread's scheduling for ``group``; whether a real-time policy was applied."""
         rt = self.cfg.runtime.realtime
         if group == "control":
-            make_thread_realtime(rt.robot_sched, rt.robot_priority, group)
-        else:
-            make_thread_realtime(rt.executor_sched, rt.executor_priority, group)
+            return make_thread_realtime(rt.robot_sched, rt.robot_priority, group)
+        return make_thread_realtime(rt.executor_sched, rt.executor_priority, group)
 
     def _stop_worker(self) -> None:
         w = self.worker
