@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 
 import numpy as np
 import numpy.typing as npt
@@ -74,6 +75,65 @@ def voxel_down_counted(points: FloatArray, voxel_m: float, min_count: int) -> Fl
     sums = np.column_stack([np.bincount(inv, weights=points[:, i]) for i in range(3)])
     cent = sums / counts[:, None]
     return cent[counts >= min_count]
+
+
+def veil_mask(
+    offsets: npt.NDArray[np.floating],
+    ranges: npt.NDArray[np.floating],
+    sensor_rot: FloatArray,
+    cell: float,
+    row: float,
+    min_gap_m: float,
+    noise_coeff: float,
+    sigmas: float,
+    hfov_rad: float | None = None,
+) -> npt.NDArray[np.bool_]:
+    """Mask of stereo "veil" points: pixels at a depth edge whose disparity mixed foreground and
+    background, smeared along their rays past an object's side (they widen its box).
+
+    ``offsets`` (N, 3) are points minus the sensor position (odom axes), ``ranges`` their norms,
+    ``sensor_rot`` the sensor's 3×3 orientation. Points are projected onto the image plane
+    (tangent coordinates lateral/forward, up/forward: pixel rows are lines of constant "up")
+    and binned: columns of ``cell`` (about a pixel) in rows of ``row`` (a third of a pixel, so
+    that the next pixel row is never in a neighbouring bin row). A point is a veil point when a
+    point in its own or a neighbouring bin (the silhouette's real edge pixel, a pixel or two
+    aside in its pixel row) lies nearer by more than the depth noise allows,
+    ``min_gap_m`` + ``sigmas``·σ(r), σ = ``noise_coeff``·r²: an opaque surface the camera sees is
+    never behind another one along (nearly) the same line of sight. Comparing along rows only
+    spares horizontal faces however grazing (along a row their range changes slowly); faces
+    turned more than about 75° from the rays sideways lose points, the sensor's least reliable.
+    With ``hfov_rad`` (the camera's horizontal field of view) the points of the image's left
+    and right border columns (one ``cell``) count as veil points too: they have no neighbour
+    on the outside to be judged by, and a border pixel's veil flies far sideways.
+    """
+    if len(offsets) == 0:
+        return np.zeros(0, dtype=bool)
+    fwd, up = sensor_axes(sensor_rot)
+    lat = 3 - fwd - up
+    d = offsets @ sensor_rot.astype(offsets.dtype)
+    half = math.tan(hfov_rad / 2) + 2 * cell if hfov_rad is not None else 2.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u, v = d[:, lat] / d[:, fwd], d[:, up] / d[:, fwd]
+    inside = (d[:, fwd] > 0) & (np.abs(u) <= half) & (np.abs(v) <= half)  # in the image
+    out = np.zeros(len(offsets), dtype=bool)
+    if not inside.any():
+        return out
+    u, v, r = u[inside], v[inside], ranges[inside]
+    iu = np.floor((u - u.min()) / cell).astype(np.intp) + 1  # a border of empty bins
+    iv = np.floor((v - v.min()) / row).astype(np.intp) + 1
+    cols = int(iu.max()) + 2
+    key = iv * cols + iu
+    near = np.full((int(iv.max()) + 2) * cols, np.inf, dtype=r.dtype)
+    np.minimum.at(near, key, r)  # each bin's nearest range
+    best = near[key]
+    # the neighbouring columns, and the bin rows next to it (a pixel row split by a bin boundary)
+    for step in (-cols - 1, -cols, -cols + 1, -1, 1, cols - 1, cols, cols + 1):
+        np.minimum(best, np.take(near, key + step), out=best)
+    veil = r - best > min_gap_m + sigmas * noise_coeff * r * r
+    if hfov_rad is not None:
+        veil |= np.abs(u) > math.tan(hfov_rad / 2) - cell
+    out[inside] = veil
+    return out
 
 
 def sensor_axes(sensor_pose: FloatArray) -> tuple[int, int]:

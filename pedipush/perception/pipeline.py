@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hal.types import PointCloudFrame
-from pedipush.perception.cloud import bottom_slope, normals, voxel_down
+from pedipush.perception.cloud import bottom_slope, normals, veil_mask, voxel_down
 from pedipush.perception.clutter import Cluster, ClutterStats, segment_clutter
 from pedipush.perception.labels import LabelArray, PointLabel, label_columns
 from pedipush.perception.primitives import movable_primitives
@@ -156,7 +156,12 @@ class Perception:
         labels[idx] = lab_valid
         timing["stairs"] = 1e3 * (time.perf_counter() - t)
         t = time.perf_counter()
-        other = pts_all[idx[lab_valid == PointLabel.OTHER]]
+        sel = np.flatnonzero(lab_valid == PointLabel.OTHER)
+        if cfg.veil_filter and dcols is not None and rng is not None and len(sel):
+            veil = veil_mask(dcols[:, sel].T, rng[sel], pose[:3, :3], cfg.veil_cell, cfg.veil_row, cfg.veil_min_gap_m,
+                             cfg.depth_noise_coeff, cfg.veil_noise_sigmas, math.radians(cfg.camera_hfov_deg))
+            sel = sel[~veil]
+        other = pts_all[idx[sel]]
         clusters, stats = segment_clutter(
             other,
             stair,

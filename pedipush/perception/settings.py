@@ -31,6 +31,13 @@ class PerceptionConfig(BaseModel):
     edge_consensus_m: Pos = 0.02  # per-step edges farther than this from the median are outliers
     camera_hfov_deg: Annotated[float, Field(gt=10, lt=170)] = 93.0  # for "edge in view" checks
     # clutter
+    #: drop stereo veil points (depth-edge pixels smeared along their rays behind a silhouette,
+    #: which widen boxes by 3–6 cm): see ``cloud.veil_mask``
+    veil_filter: bool = True
+    veil_cell: Pos = 0.005  # image-plane column (tangent units): 1.5 px of a 640 px, 93° ZED image
+    veil_row: Pos = 0.001  # image-plane row: a third of a pixel
+    veil_min_gap_m: Annotated[float, Field(ge=0)] = 0.01
+    veil_noise_sigmas: Annotated[float, Field(ge=0)] = 4.0
     clutter_voxel_m: Pos = 0.02
     min_voxel_points: Annotated[int, Field(ge=1)] = 2  # sparser voxels are flying pixels
     dbscan_eps_m: Pos = 0.045

@@ -37,6 +37,7 @@ class StaircaseEstimator:
         self.frames = 0
         self._steps: dict[int, list[float]] = {}  # index → [n_h, h, n_lo, lo, n_hi, hi, xl, xh]
         self._walls = [0, 0]  # left, right log-odds votes
+        self._wall_y = [[0, 0.0], [0, 0.0]]  # left, right: [n, running mean of the wall plane's y]
         self._steps_seen = 0
         self._top: int | None = None
         self._ground_z: float | None = None
@@ -108,6 +109,10 @@ class StaircaseEstimator:
         for side, obs in ((0, m.left), (1, m.right)):
             if obs.in_view and obs.wall is not None:
                 self._walls[side] = int(np.clip(self._walls[side] + (1 if obs.wall else -1), -5, 5))
+                if obs.wall and not math.isnan(obs.edge_y_m):
+                    wy = self._wall_y[side]
+                    wy[0] += 1
+                    wy[1] += (obs.edge_y_m - wy[1]) / wy[0]
         for i, (h, lo, hi, xl, xh) in m.steps.items():
             s = self._steps.setdefault(i, [0, 0.0, 0, 0.0, 0, 0.0, math.nan, math.nan])
             s[0] += 1
@@ -132,10 +137,14 @@ class StaircaseEstimator:
         x = self.x
         w = float(x[WIDTH])
         steps = []
+        # a wall is one plane beside every tread: a step whose edge was measured short of it (an
+        # object at the wall hid the tread's end) still reaches it
+        wall_hi = self._wall_y[0][1] if self._walls[0] > 0 and self._wall_y[0][0] else None
+        wall_lo = self._wall_y[1][1] if self._walls[1] > 0 and self._wall_y[1][0] else None
         for i in sorted(self._steps):
             s = self._steps[i]
-            lo = s[3] if s[2] else -w / 2
-            hi = s[5] if s[4] else w / 2
+            lo = wall_lo if wall_lo is not None else (s[3] if s[2] else -w / 2)
+            hi = wall_hi if wall_hi is not None else (s[5] if s[4] else w / 2)
             steps.append(
                 StepEstimate(
                     index=i,

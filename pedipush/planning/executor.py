@@ -26,7 +26,7 @@ from pedipush.planning.settings_executor import ExecutorSettings
 from pedipush.planning.task_plan import PushTask, TaskPlan, climb_corridor
 from pedipush.world.geometry import OrientedBox
 from pedipush.world.model import WorldModel
-from pedipush.world.objects import Movability, MovablePrimitive, ObjectStatus
+from pedipush.world.objects import Movability, MovablePrimitive, ObjectStatus, PushDirection
 
 log = logging.getLogger(__name__)
 
@@ -214,7 +214,8 @@ class TaskPlanExecutor(MotionPhases):
                 self.world, self._rec.task.object_id, self._prim, pushed, self._prim.length_m
             )
         except PlanningError as e:
-            self._fail_task_safely(f"no foot path: {e}")
+            if not self._switch_direction(str(e)):
+                self._fail_task_safely(f"no foot path: {e}")
             return
         pose = self._seg.body_pose
         route = approach_route(self.world.staircase(), self.feedback.body_pose, pose, self.settings.approach_line_m)
@@ -224,6 +225,25 @@ class TaskPlanExecutor(MotionPhases):
             f"leg {self._seg.leg}, segment {self._seg.push_from_m:.2f}→"
             f"{self._seg.push_to_m:.2f} m, stance ({pose.x:.2f}, {pose.y:.2f}, {pose.yaw:.2f})",
         )
+
+    def _switch_direction(self, why: str) -> bool:
+        """Before its first push, a task whose push no stance reaches (a static object takes the
+        footholds beside it) turns to the object's other primitive; True when it did."""
+        assert self._rec is not None
+        rec = self._rec
+        if rec.pushes or rec.switched or rec.task.explicit:
+            return False
+        other = PushDirection.LEFT if rec.task.direction is PushDirection.RIGHT else PushDirection.RIGHT
+        prim = self.world.get(rec.task.object_id).primitive(other)
+        if prim is None or prim.length_m < self.settings.min_switch_primitive_m:
+            return False
+        old = rec.task.direction.value
+        rec.task = replace(rec.task, direction=other, reason=f"push {old} had no foot path")
+        rec.switched = True
+        self._prim = prim
+        self._go(Phase.PLAN_SEGMENT, f"no foot path for the push {old} ({why}); "
+                 f"trying push {other.value}, {prim.length_m:.2f} m primitive")
+        return True
 
     def _on_approach(self) -> None:
         if self._follow("approach"):

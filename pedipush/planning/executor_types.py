@@ -42,6 +42,7 @@ class TaskRecord:
     reason: str = ""
     pushes: int = 0
     retries: int = 0
+    switched: bool = False  # the planned direction had no foot path; the other one was taken
     prediction_errors_m: list[float] = field(default_factory=list)
 
 

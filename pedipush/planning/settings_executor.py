@@ -15,6 +15,8 @@ class ExecutorSettings(BaseModel):
     stall_window_s: Pos = 5.0  # foot in contact and not moving this long ⇒ object static
     stall_eps_m: Pos = 0.01  # "not moving": foot stays within this radius
     max_retries: Annotated[int, Field(ge=0, le=20)] = 3
+    #: a task whose push has no foot path turns to the other primitive when it is at least this long
+    min_switch_primitive_m: Pos = 0.05
     partial_push_thresh_m: Pos = 0.05  # THRESH of Algorithm 1
     observe_timeout_s: Pos = 3.0  # wait this long for a post-push visual update
     walk_timeout_s: Pos = 40.0

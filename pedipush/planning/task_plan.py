@@ -30,6 +30,7 @@ class PushTask:
     direction: PushDirection
     clear_distance_m: float
     reason: str = ""
+    explicit: bool = False  # given by the user (``--plan``): the executor keeps its direction
 
 
 @dataclass(frozen=True)
@@ -143,11 +144,15 @@ def climb_corridor(world: WorldModel, prefer_y_m: float, max_width_m: float = 0.
                    min_margin_m: float = 0.03) -> tuple[float, float] | None:
     """(centre, width) in the stair frame of the widest free corridor (up to ``max_width_m``) up the
     stairs as the world model has them now (after the pushes), closest to ``prefer_y_m``; None when
-    no corridor of ``robot_width_m`` + 2·``min_margin_m`` passes the objects still on the treads."""
+    no corridor of ``robot_width_m`` + 2·``min_margin_m`` passes the objects still on the treads.
+
+    A lost object counts where it was last seen: it was lost on the stairs (after a push, often
+    pressed against a wall) and nothing says it left them; only objects known to be off the
+    staircase are ignored."""
     stairs = world.staircase()
     if stairs is None:
         return None
-    on_stairs = [o for o in world.objects() if o.status not in (ObjectStatus.OFF_STAIRCASE, ObjectStatus.LOST)]
+    on_stairs = [o for o in world.objects() if o.status is not ObjectStatus.OFF_STAIRCASE]
     spans = [_lateral_span(stairs, o.box) for o in on_stairs]
     margin = max((max_width_m - robot_width_m) / 2, min_margin_m)
     while margin >= min_margin_m - 1e-9:
@@ -194,5 +199,5 @@ def explicit_plan(world: WorldModel, spec: str) -> TaskPlan:
         if prim is None:
             return TaskPlan((), center, 0.0,
                             blocked_reason=f"plan entry {entry!r}: object {oid} has no {direction.value} primitive")
-        tasks.append(PushTask(oid, direction, prim.length_m, reason="explicit plan"))
+        tasks.append(PushTask(oid, direction, prim.length_m, reason="explicit plan", explicit=True))
     return TaskPlan(tuple(tasks), center, 0.0)

@@ -45,6 +45,14 @@ def _locked(fn: F) -> F:
     return cast(F, wrapper)
 
 
+#: a detection whose footprint is below this share of the tracked box's is a partial view
+FRAGMENT_AREA = 0.5
+
+
+def _fragment(det: OrientedBox, tracked: OrientedBox) -> bool:
+    return float(det.size[0] * det.size[1]) < FRAGMENT_AREA * float(tracked.size[0] * tracked.size[1])
+
+
 @dataclass
 class _Track:
     filter: ObjectFilter
@@ -61,7 +69,7 @@ class TrackingReport:
     """What one perception cycle changed."""
 
     stamp_s: float
-    matched: tuple[tuple[int, str], ...] = ()  # (object id, "iou" | "gate" | "during_push")
+    matched: tuple[tuple[int, str], ...] = ()  # (object id, "iou" | "gate" | "during_push" | "partial")
     created: tuple[int, ...] = ()
     lost: tuple[tuple[int, str], ...] = ()  # reported once per loss, with the reason
     off_staircase: tuple[tuple[int, str], ...] = ()
@@ -215,6 +223,14 @@ class Tracker:
             box = union_box(stair_box(merge.cloud, self._stairs(), det.box.yaw), det.box)
         else:
             rep.rejected.append(obj.id)
+            if t.pending is None and _fragment(det.box, obj.box):
+                # a sliver ICP cannot place (at the image border, half hidden by a leg) says the
+                # object is there but not where its faces are: the model stays as it was
+                log.debug("object %d: partial view %s of %s kept out of its model", obj.id,
+                          np.round(det.box.size, 2).tolist(), np.round(obj.box.size, 2).tolist())
+                self.world.update_object(obj.id, "partial_view", last_seen_s=stamp_s)
+                rep.matched.append((obj.id, "partial"))
+                return
             box = det.box
         extra = dict(obj.extra, icp_fitness=merge.fitness, icp_rmse_m=merge.rmse_m)
         if t.pending is not None:

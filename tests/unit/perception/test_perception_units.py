@@ -85,7 +85,9 @@ def test_fusion_keeps_the_estimate_and_counts_steps() -> None:
 def test_box_is_stair_aligned_and_sits_on_its_tread() -> None:
     st = staircase(yaw=0.4)
     true = box_on(st, 2, 0.2, (0.2, 0.3, 0.15))
-    res = Perception().process(cloud(st, (true,)))
+    # the synthetic cloud is random samples of every face, not a camera image (no pixel rows,
+    # hidden faces included): the veil filter, which relies on pixel rows, is for camera frames
+    res = Perception(PerceptionConfig(veil_filter=False)).process(cloud(st, (true,)))
     assert len(res.clusters) == 1
     c = res.clusters[0]
     assert c.step_index == 2 and abs(c.box.yaw - res.staircase.yaw) < 1e-9  # type: ignore[union-attr]

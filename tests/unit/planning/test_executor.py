@@ -18,7 +18,7 @@ from pedipush.planning.executor_ports import (
     SegmentPlan,
 )
 from pedipush.planning.settings_executor import ExecutorSettings
-from pedipush.planning.task_plan import TaskPlan, plan_tasks
+from pedipush.planning.task_plan import TaskPlan, explicit_plan, plan_tasks
 from pedipush.world import (
     Movability,
     MovablePrimitive,
@@ -96,15 +96,15 @@ class ScriptedTracker:
 
 
 class Planner:
-    def __init__(self, fail: bool = False) -> None:
-        self.fail = fail
+    def __init__(self, fail: bool = False, fail_direction: PushDirection | None = None) -> None:
+        self.fail, self.fail_direction = fail, fail_direction
         self.calls = 0
 
     def plan_segment(
         self, world: WorldModel, object_id: int, primitive: MovablePrimitive, pushed_m: float, target_m: float
     ) -> SegmentPlan:
         self.calls += 1
-        if self.fail:
+        if self.fail or primitive.direction is self.fail_direction:
             raise PlanningError("goal voxel occupied")
         a = primitive.contact_at(pushed_m) - primitive.direction_vec * 0.05
         b = primitive.contact_at(target_m)
@@ -164,7 +164,8 @@ def run(ex: TaskPlanExecutor, tracker: ScriptedTracker, contact: bool = True, fo
     raise AssertionError(f"executor did not finish: {ex.phase}")
 
 
-def make(world: WorldModel, tracker: ScriptedTracker, planner: Planner, **settings: object):
+def make(world: WorldModel, tracker: ScriptedTracker, planner: Planner, plan: str | None = None,
+         **settings: object):
     backend = open_fake_backend()
     backend.handle.walk_ticks = 2
     ex = TaskPlanExecutor(
@@ -173,7 +174,7 @@ def make(world: WorldModel, tracker: ScriptedTracker, planner: Planner, **settin
         tracker,
         planner,
         ExecutorSettings(**settings),
-        plan_factory=plan_tasks,
+        plan_factory=plan_tasks if plan is None else (lambda w: explicit_plan(w, plan)),
         climb_goal=lambda w: [SE2(0.4, 0.0, 0.0), SE2(3.0, 0.0, 0.0)],
     )
     return ex, backend
@@ -242,6 +243,24 @@ def test_stall_marks_static_and_returns_to_stance() -> None:
     assert w.get(oid).predicted_box is None and np.allclose(w.get(oid).box.center, box0.center)
     phases = [t.target for t in ex.transitions]
     assert phases.index(Phase.RETREAT) < phases.index(Phase.STAND_DOWN) < phases.index(Phase.NEXT_TASK, 1)
+
+
+def test_push_without_foot_path_turns_to_the_other_primitive() -> None:
+    """Before the first push, a direction no stance reaches (a static object takes the footholds
+    beside the box) is swapped for the object's other primitive, once; an explicit plan is kept."""
+    w, _oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    planned = plan_tasks(w).tasks[0].direction
+    ex, _ = make(w, tr, Planner(fail_direction=planned))
+    run(ex, tr)
+    rec = ex.records[0]
+    assert rec.switched and rec.task.direction is not planned and rec.outcome is TaskOutcome.CLEARED
+    assert any("trying push" in t.reason for t in ex.transitions)
+    w2, oid2 = world_with_box(0.05)
+    tr2 = ScriptedTracker(w2, [1.0])
+    ex2, _ = make(w2, tr2, Planner(fail_direction=planned), plan=f"{oid2}:{planned.value}")
+    run(ex2, tr2)
+    assert not ex2.records[0].switched and ex2.records[0].outcome is TaskOutcome.NOT_CLEARED
 
 
 def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:

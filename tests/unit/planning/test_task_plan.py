@@ -9,6 +9,7 @@ from pedipush.planning.task_plan import PlanError, climb_corridor, explicit_plan
 from pedipush.world import (
     Movability,
     MovablePrimitive,
+    ObjectStatus,
     OrientedBox,
     PrimitiveEnd,
     PushDirection,
@@ -106,3 +107,17 @@ def test_climb_corridor_passes_the_objects_where_they_lie() -> None:
     assert width >= 0.56 - 1e-9
     add(w, 2, 0.3, size_y=0.3)  # a second object on the left leaves no 0.56 m gap
     assert climb_corridor(w, prefer_y_m=0.0) is None
+
+
+def test_climb_corridor_avoids_a_lost_object_where_it_was_last_seen() -> None:
+    w = WorldModel()
+    w.set_staircase(stairs(width=1.2))
+    lost = add(w, 1, 0.35, size_y=0.2)  # pressed to the left edge, then lost: spans 0.25..0.45
+    w.set_status(lost, ObjectStatus.LOST, "expected in view but not detected for 5 frames")
+    c = climb_corridor(w, prefer_y_m=0.3)
+    assert c is not None
+    center, width = c
+    assert center + width / 2 <= 0.25 + 1e-9
+    w.set_status(lost, ObjectStatus.OFF_STAIRCASE, "re-detected beyond the tread's open edge")
+    center, _ = climb_corridor(w, prefer_y_m=0.3) or (None, None)
+    assert center == pytest.approx(0.25)  # the widest corridor nearest the preference
