@@ -78,8 +78,9 @@ def voxel_down_counted(points: FloatArray, voxel_m: float, min_count: int) -> Fl
 
 
 def veil_mask(
-    offsets: npt.NDArray[np.floating],
+    cols: npt.NDArray[np.floating],
     ranges: npt.NDArray[np.floating],
+    test: npt.NDArray[np.intp],
     sensor_rot: FloatArray,
     cell: float,
     row: float,
@@ -88,50 +89,67 @@ def veil_mask(
     sigmas: float,
     hfov_rad: float | None = None,
 ) -> npt.NDArray[np.bool_]:
-    """Mask of stereo "veil" points: pixels at a depth edge whose disparity mixed foreground and
-    background, smeared along their rays past an object's side (they widen its box).
+    """Which of the points ``test`` are stereo "veil" points: pixels at a depth edge whose
+    disparity mixed foreground and background, smeared along their rays past a silhouette (past
+    an object's side they widen its box; past a wall's top edge they make objects of nothing).
 
-    ``offsets`` (N, 3) are points minus the sensor position (odom axes), ``ranges`` their norms,
-    ``sensor_rot`` the sensor's 3×3 orientation. Points are projected onto the image plane
+    ``cols`` (3, N) are a frame's points minus the sensor position (odom axes, one row per
+    axis), ``ranges`` their norms, ``sensor_rot`` the sensor's 3×3 orientation; ``test`` indexes
+    the points to judge (the clutter candidates). Points are projected onto the image plane
     (tangent coordinates lateral/forward, up/forward: pixel rows are lines of constant "up")
     and binned: columns of ``cell`` (about a pixel) in rows of ``row`` (a third of a pixel, so
-    that the next pixel row is never in a neighbouring bin row). A point is a veil point when a
-    point in its own or a neighbouring bin (the silhouette's real edge pixel, a pixel or two
-    aside in its pixel row) lies nearer by more than the depth noise allows,
-    ``min_gap_m`` + ``sigmas``·σ(r), σ = ``noise_coeff``·r²: an opaque surface the camera sees is
-    never behind another one along (nearly) the same line of sight. Comparing along rows only
-    spares horizontal faces however grazing (along a row their range changes slowly); faces
-    turned more than about 75° from the rays sideways lose points, the sensor's least reliable.
-    With ``hfov_rad`` (the camera's horizontal field of view) the points of the image's left
-    and right border columns (one ``cell``) count as veil points too: they have no neighbour
-    on the outside to be judged by, and a border pixel's veil flies far sideways.
+    that the next pixel row is never in a neighbouring bin row). A tested point is a veil point
+    when any point of the frame (whatever its label: the silhouette may be a wall's) in its own
+    or a neighbouring bin — the real edge pixel, a pixel or two aside in its pixel row — lies
+    nearer by more than the depth noise allows, ``min_gap_m`` + ``sigmas``·σ(r),
+    σ = ``noise_coeff``·r²: an opaque surface the camera sees is never behind another one along
+    (nearly) the same line of sight. Comparing along rows only spares horizontal faces however
+    grazing (along a row their range changes slowly); faces turned more than about 75° from the
+    rays sideways lose points, the sensor's least reliable. With ``hfov_rad`` (the camera's
+    horizontal field of view) the points of the image's left and right border columns (one
+    ``cell``) count as veil points too: they have no neighbour on the outside to be judged by,
+    and a border pixel's veil flies far sideways.
     """
-    if len(offsets) == 0:
-        return np.zeros(0, dtype=bool)
+    out = np.zeros(len(test), dtype=bool)
+    if len(test) == 0:
+        return out
     fwd, up = sensor_axes(sensor_rot)
     lat = 3 - fwd - up
-    d = offsets @ sensor_rot.astype(offsets.dtype)
+    rot = sensor_rot.astype(cols.dtype)
+    d_fwd, d_up, d_lat = (rot[:, k] @ cols for k in (fwd, up, lat))
     half = math.tan(hfov_rad / 2) + 2 * cell if hfov_rad is not None else 2.0
     with np.errstate(divide="ignore", invalid="ignore"):
-        u, v = d[:, lat] / d[:, fwd], d[:, up] / d[:, fwd]
-    inside = (d[:, fwd] > 0) & (np.abs(u) <= half) & (np.abs(v) <= half)  # in the image
-    out = np.zeros(len(offsets), dtype=bool)
+        u, v = d_lat / d_fwd, d_up / d_fwd
+    ut, vt, ft = u[test], v[test], d_fwd[test]
+    inside = (ft > 0) & (np.abs(ut) <= half) & (np.abs(vt) <= half)  # in the image
     if not inside.any():
         return out
-    u, v, r = u[inside], v[inside], ranges[inside]
-    iu = np.floor((u - u.min()) / cell).astype(np.intp) + 1  # a border of empty bins
-    iv = np.floor((v - v.min()) / row).astype(np.intp) + 1
-    cols = int(iu.max()) + 2
-    key = iv * cols + iu
-    near = np.full((int(iv.max()) + 2) * cols, np.inf, dtype=r.dtype)
-    np.minimum.at(near, key, r)  # each bin's nearest range
-    best = near[key]
-    # the neighbouring columns, and the bin rows next to it (a pixel row split by a bin boundary)
-    for step in (-cols - 1, -cols, -cols + 1, -1, 1, cols - 1, cols, cols + 1):
-        np.minimum(best, np.take(near, key + step), out=best)
-    veil = r - best > min_gap_m + sigmas * noise_coeff * r * r
+    ut, vt, rt = ut[inside], vt[inside], ranges[test][inside]
+    u0, v0 = float(ut.min()) - 1.5 * cell, float(vt.min()) - 1.5 * row  # a border of empty bins
+    n_cols = int((float(ut.max()) - u0) / cell) + 3
+    n_rows = int((float(vt.max()) - v0) / row) + 3
+    key_t = np.floor((vt - v0) / row).astype(np.intp) * n_cols + np.floor((ut - u0) / cell).astype(np.intp)
+    # the frame's points in the tested points' bins and their neighbours
+    used = np.zeros(n_rows * n_cols, dtype=bool)
+    used[key_t] = True
+    grid = used.reshape(n_rows, n_cols)
+    near_used = grid.copy()
+    for dv, du in ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)):
+        near_used[1:-1, 1:-1] |= grid[1 + dv : n_rows - 1 + dv, 1 + du : n_cols - 1 + du]
+    with np.errstate(invalid="ignore"):
+        iu = np.floor((u - u0) / cell)
+        iv = np.floor((v - v0) / row)
+        ok = (d_fwd > 0) & (iu >= 0) & (iu < n_cols) & (iv >= 0) & (iv < n_rows)
+    key = iv[ok].astype(np.intp) * n_cols + iu[ok].astype(np.intp)
+    ref = near_used.ravel()[key]
+    near = np.full(n_rows * n_cols, np.inf, dtype=ranges.dtype)
+    np.minimum.at(near, key[ref], ranges[ok][ref])  # each bin's nearest range
+    best = near[key_t]
+    for step in (-n_cols - 1, -n_cols, -n_cols + 1, -1, 1, n_cols - 1, n_cols, n_cols + 1):
+        np.minimum(best, np.take(near, key_t + step), out=best)
+    veil = rt - best > min_gap_m + sigmas * noise_coeff * rt * rt
     if hfov_rad is not None:
-        veil |= np.abs(u) > math.tan(hfov_rad / 2) - cell
+        veil |= np.abs(ut) > math.tan(hfov_rad / 2) - cell
     out[inside] = veil
     return out
 

@@ -288,9 +288,13 @@ def body_clear_of(boxes: Sequence[OrientedBox], stairs: Staircase | None = None)
 
     def free(body: BodyPose) -> bool:
         if stairs is not None and (stairs.wall_left or stairs.wall_right):
-            y = float(stairs.to_stair([[body.x, body.y, 0.0]])[0, 1]) - stairs.y_center_m
+            x, y = stairs.to_stair([[body.x, body.y, 0.0]])[0, :2]
+            y -= stairs.y_center_m
             room = stairs.width_m / 2 - ROBOT_HALF_WIDTH_M - WALL_CLEARANCE_M
-            if (stairs.wall_left and y > room) or (stairs.wall_right and y < -room):
+            # the walls run beside the treads from the first riser on: a body standing in front
+            # of the staircase may stand wide of them as long as its front stays short of them
+            alongside = x + size[0] / 2 > 0.0
+            if alongside and ((stairs.wall_left and y > room) or (stairs.wall_right and y < -room)):
                 return False
         mine = OrientedBox(np.array([body.x, body.y, body.z]), size, body.yaw)
         return all(box_iou(mine, b) == 0.0 for b in boxes)

@@ -69,10 +69,12 @@ def test_veil_mask_spares_a_grazing_floor_and_flags_points_behind_an_edge() -> N
     r = np.linalg.norm(pts, axis=1)
     pts *= (1 + rng.normal(0, 0.0055 * r) / r)[:, None]  # noise along the rays, σ = 0.0055·r²
     r = np.linalg.norm(pts, axis=1)
-    floor = veil_mask(pts, r, rot, 0.005, 0.001, 0.01, 0.0055, 4.0)
+    every = np.arange(len(pts))
+    floor = veil_mask(np.ascontiguousarray(pts.T), r, every, rot, 0.005, 0.001, 0.01, 0.0055, 4.0)
     assert floor.mean() < 2e-4
     veil = pts.copy()
     k = np.flatnonzero(r < 1.5)[::50]
     veil[k] *= (1 + 0.10 / r[k])[:, None]
-    mask = veil_mask(veil, np.linalg.norm(veil, axis=1), rot, 0.005, 0.001, 0.01, 0.0055, 4.0)
+    mask = veil_mask(np.ascontiguousarray(veil.T), np.linalg.norm(veil, axis=1), every, rot, 0.005, 0.001, 0.01,
+                     0.0055, 4.0)
     assert mask[k].all() and mask.sum() <= len(k) + floor.sum()

@@ -110,3 +110,8 @@ def test_stances_keep_the_legs_off_the_walls() -> None:
     assert free(BodyPose(0.9, -0.15, 0.0, 0.46))
     assert not free(BodyPose(0.9, -0.21, 0.0, 0.46))  # right legs within 6 cm of the wall at -0.45
     assert body_clear_of([], steep())(BodyPose(0.9, -0.21, 0.0, 0.46))  # open sides: no wall
+    # in front of the staircase the body may stand wide of the wall's line, but not once its
+    # front reaches past the first riser, beside the wall
+    x0 = float(s.origin[0])
+    assert free(BodyPose(x0 - 0.55, -0.47, 0.0, 0.46))
+    assert not free(BodyPose(x0 - 0.17, -0.47, 0.0, 0.46))

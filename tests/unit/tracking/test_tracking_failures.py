@@ -7,6 +7,7 @@ import math
 import numpy as np
 from tracking_scenes import CAMERA, STAIRS, box_at, detect, foot_at, primitive, sensor_pose, world
 
+from pedipush.tracking.detection import Detection, stair_box
 from pedipush.tracking.settings import TrackingConfig
 from pedipush.tracking.tracker import Tracker, TrackingReport
 from pedipush.world import ObjectStatus, PrimitiveEnd, PushDirection
@@ -116,3 +117,19 @@ def test_tracker_serves_the_executor_port() -> None:
     view = CAMERA.sensor_pose_at(pose.x, pose.y, pose.yaw, 0.46)
     tr.update([detect(box_at(-0.45), view, seed=4)], 6.0, view)
     assert port.visual_update_count(oid) == n0 + 1
+
+
+def test_partial_view_icp_cannot_place_leaves_the_model_alone() -> None:
+    """A sliver of the object (at the image border, behind a leg) that ICP rejects is matched but
+    does not replace the object's box and cloud."""
+    pose = sensor_pose()
+    tr, oid = _tracked(pose)
+    before = tr.world.get(oid)
+    rng = np.random.default_rng(5)
+    corner = before.box.center + np.array([0.0, before.box.size[1] / 2 - 0.04, 0.0])
+    sliver = corner + rng.normal(0.0, 0.025, (300, 3)) * np.array([1.0, 0.6, 1.0])  # scattered: no fit
+    rep = tr.update([Detection(stair_box(sliver, STAIRS), sliver)], 1.0, pose)
+    after = tr.world.get(oid)
+    assert (oid, "partial") in rep.matched and oid in rep.icp_rejected and not rep.created
+    assert np.allclose(after.box.center, before.box.center) and np.allclose(after.box.size, before.box.size)
+    assert len(after.cloud) == len(before.cloud) and after.last_seen_s == 1.0
