@@ -38,6 +38,7 @@ class ClutterStats:
     robot_clusters: int = 0
     tiny_clusters: int = 0
     unsupported_clusters: int = 0
+    wall_clusters: int = 0  # behind a wall's plane: depth noise and veils of the wall itself
 
 
 def robot_distance(points: FloatArray, robot: npt.ArrayLike | None) -> FloatArray:
@@ -104,6 +105,26 @@ def stair_aligned_box(
     size = np.array([max(x1 - x0, 0.02), max(y1 - y0, 0.02), max(top - sz, 0.02)])
     c_xy = np.array([(x0 + x1) / 2, (y0 + y1) / 2]) @ rot2(yaw).T + origin
     return OrientedBox(np.array([c_xy[0], c_xy[1], sz + size[2] / 2]), size, yaw), k, gap
+
+
+#: thinner clusters along a wall are remnants of it (objects are ≥ 10 cm)
+WALL_SLIVER_M = 0.06
+
+
+def behind_wall(box: OrientedBox, stair: Staircase | None, step_index: int, margin_m: float = 0.01) -> bool:
+    """A remnant of a wall rather than an object: the box's centre lies past a walled side's
+    plane (within ``margin_m`` of it; nothing stands in or behind a wall), or the box is a
+    sliver (laterally thinner than WALL_SLIVER_M) along the wall (its far side within 2
+    ``margin_m`` of the plane: the wall-tread corner, where neither plane claims the points)."""
+    if stair is None or step_index < 1 or not (stair.wall_left or stair.wall_right):
+        return False
+    y = float(stair.to_stair(box.center[None, :])[0, 1])
+    half = float(box.size[1]) / 2
+    lo, hi = stair.lateral_extent(step_index)
+    thin = 2 * half < WALL_SLIVER_M
+    left = stair.wall_left and (y > hi - margin_m or (thin and y + half > hi - 2 * margin_m))
+    right = stair.wall_right and (y < lo + margin_m or (thin and y - half < lo + 2 * margin_m))
+    return bool(left or right)
 
 
 def _tread_column(points: FloatArray, stair: Staircase | None) -> npt.NDArray[np.int64]:
@@ -229,7 +250,7 @@ def segment_clutter(
         labels[sel[ok]] = col_lab[ok] + (labels.max() + 1)
     near_pts = pts[near]
     out: list[Cluster] = []
-    n_robot = n_tiny = n_unsup = 0
+    n_robot = n_tiny = n_unsup = n_wall = 0
     groups = [kept[labels == lab] for lab in range(int(labels.max()) + 1 if len(labels) else 0)]
     groups = [g for cp in groups for g in _split_oversized(cp, stair, ground_z, sensor_z, cfg)]
     for cp in groups:
@@ -247,6 +268,9 @@ def segment_clutter(
         if box.size[2] < cfg.min_cluster_height_m or min(box.size[0], box.size[1]) < 0.035:
             # flat noise, or a sliver of a wall / riser face left over by the labeller
             n_tiny += 1
+            continue
+        if behind_wall(box, stair, k):
+            n_wall += 1
             continue
         if gap > 0.10:
             n_unsup += 1
@@ -267,5 +291,6 @@ def segment_clutter(
         robot_clusters=n_robot,
         tiny_clusters=n_tiny,
         unsupported_clusters=n_unsup,
+        wall_clusters=n_wall,
     )
     return out, stats

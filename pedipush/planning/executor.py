@@ -77,6 +77,7 @@ class TaskPlanExecutor(MotionPhases):
         self._retreat: FootTrajectory | None = None
         self._push_open = False
         self._box_at_push: OrientedBox | None = None
+        self._progress_at_push = 0.0  # along the primitive, when the push began
 
     # ------------------------------------------------------------------ public
     @property
@@ -250,6 +251,7 @@ class TaskPlanExecutor(MotionPhases):
             assert self._rec is not None and self._prim is not None
             self._rec.pushes += 1
             self._box_at_push = self.world.get(self._rec.task.object_id).box
+            self._progress_at_push = self._progress_m()
             self.tracker.begin_push(self._rec.task.object_id, self._prim)
             self._stall.reset()
             self._go(Phase.PUSH, f"at the primitive start; push attempt {self._rec.pushes}")
@@ -267,6 +269,14 @@ class TaskPlanExecutor(MotionPhases):
         if fb.in_contact and fb.foot_position is not None:
             self.tracker.contact(oid, fb.foot_position)
             if self._stall.update(self._now, fb.foot_position) >= self.settings.stall_window_s:
+                moved = self._progress_m() - self._progress_at_push
+                if moved >= self.settings.partial_push_thresh_m:
+                    # it gave way, then stopped (against a wall, another object, the foot's
+                    # reach): not immovable; the visual update and the evaluation decide
+                    self._push_open = True
+                    self._go(Phase.RETREAT, f"push stalled after moving the object {moved:.2f} m: blocked, "
+                             "not immovable")
+                    return
                 self.tracker.end_push(oid)
                 self.tracker.mark_static(oid, f"push stalled in contact for {self.settings.stall_window_s:.1f} s")
                 self._rec.outcome = TaskOutcome.MARKED_STATIC
@@ -357,7 +367,18 @@ class TaskPlanExecutor(MotionPhases):
         progress = self._progress_m()
         thresh = self.settings.partial_push_thresh_m
         remaining = self._prim.length_m - progress
-        if remaining <= thresh:
+        fresh = obj.primitive(self._rec.task.direction)
+        if fresh is not None and float(np.linalg.norm(fresh.path[0].center[:2] - obj.box.center[:2])) > 0.02:
+            fresh = None  # not (yet) computed from where the object is now
+        if remaining <= thresh and fresh is not None and fresh.length_m > thresh and (
+                self._rec.extensions < self.settings.max_retries):
+            # the newest view has more room in this direction than the view the task started
+            # from (a tread end hidden behind the object then, a wall seen since): push on
+            self._rec.extensions += 1
+            self._prim = fresh
+            self._go(Phase.PLAN_SEGMENT, f"at the primitive's end, but the newest view leaves "
+                     f"{fresh.length_m:.2f} m more: extension {self._rec.extensions}")
+        elif remaining <= thresh:
             self._finish_task(TaskOutcome.CLEARED, f"at the primitive's end ({remaining * 100:.1f} cm short)")
         elif progress >= self._seg.push_to_m - thresh:
             self._go(Phase.PLAN_SEGMENT, f"segment done at {progress:.2f} m; next segment")

@@ -9,12 +9,12 @@ import pytest
 from synthetic_stairs import box_on, cloud, staircase
 
 from hal.types import PointCloudFrame
-from pedipush.perception.clutter import robot_distance, segment_clutter, stair_aligned_box
+from pedipush.perception.clutter import behind_wall, robot_distance, segment_clutter, stair_aligned_box
 from pedipush.perception.labels import PointLabel
 from pedipush.perception.pipeline import Perception, update_world
 from pedipush.perception.primitives import hidden_side_slack, movable_primitives
 from pedipush.perception.settings import PerceptionConfig
-from pedipush.world import Movability, PrimitiveEnd, PushDirection, WorldModel
+from pedipush.world import Movability, OrientedBox, PrimitiveEnd, PushDirection, WorldModel
 
 CFG = PerceptionConfig()
 
@@ -190,3 +190,16 @@ def test_segment_clutter_rejects_tiny_clusters() -> None:
     real = rng.uniform([1.0, 0.0, 0.0], [1.2, 0.2, 0.15], (4000, 3))
     clusters, _ = segment_clutter(np.vstack([flat + np.array([0.0, 1.0, 0.0]), real]), None, 0.0, None, CFG)
     assert len(clusters) == 1
+
+
+def test_cluster_behind_a_wall_is_not_an_object() -> None:
+    """Depth noise on a wall seen at a grazing angle leaves a sliver just past its plane: the
+    sliver is a wall remnant; a box pressed against the wall is an object."""
+    st = staircase(yaw=0.0, walls=(True, False), width=1.1)
+    sliver = OrientedBox(st.to_odom([[0.15, 0.57, 0.4]])[0], np.array([0.29, 0.04, 0.48]), st.yaw)
+    pressed = box_on(st, 1, 0.55 - 0.085, (0.17, 0.17, 0.19))
+    assert behind_wall(sliver, st, 1)
+    corner = OrientedBox(st.to_odom([[0.15, 0.53, 0.2]])[0], np.array([0.25, 0.035, 0.05]), st.yaw)
+    assert behind_wall(corner, st, 1)  # a sliver in the wall-tread corner
+    assert not behind_wall(pressed, st, 1)
+    assert not behind_wall(sliver, staircase(yaw=0.0, width=1.1), 1)  # an open side has no wall

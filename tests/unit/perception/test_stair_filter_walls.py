@@ -38,3 +38,17 @@ def test_walled_side_extent_is_the_wall_plane() -> None:
     for _ in range(3):
         st = open_est.update(_frame(-0.50, False))
     assert not st.wall_right and math.isclose(st.lateral_extent(2)[0], -0.50, abs_tol=1e-6)
+
+
+def test_a_wall_seen_outlasts_as_many_frames_that_miss_it() -> None:
+    """Seen in 3 frames, then missed in 5 (edge-on, at the image border, behind an object): still a
+    wall. An open side voted open stays open."""
+    est = StaircaseEstimator(PerceptionConfig())
+    for _ in range(3):
+        est.update(_frame(-0.55, True))
+    for _ in range(5):
+        st = est.update(_frame(-0.55, False))
+    assert st.wall_right
+    for _ in range(8):
+        st = est.update(_frame(-0.55, False))
+    assert not st.wall_right  # a side that keeps showing no wall is open in the end

@@ -136,7 +136,7 @@ def world_with_box(y: float = 0.0) -> tuple[WorldModel, int]:
 
 
 def run(ex: TaskPlanExecutor, tracker: ScriptedTracker, contact: bool = True, foot_moves: bool = True,
-        max_ticks: int = 4000) -> None:
+        max_ticks: int = 4000, foot_stops_at_m: float = 0.0) -> None:
     """Plays the control task: walks via the robot, reports contact and stance feedback."""
     t = 0.0
     walk_id = 0
@@ -152,7 +152,7 @@ def run(ex: TaskPlanExecutor, tracker: ScriptedTracker, contact: bool = True, fo
             status = ex.robot.walk_status()
         foot = req.foot_target
         if foot is not None and not foot_moves and ex.phase is Phase.PUSH:
-            foot = tracker.prim.contact_at(0.05) if tracker.prim else foot
+            foot = tracker.prim.contact_at(foot_stops_at_m) if tracker.prim else foot
         ex.feedback = ControlFeedback(t, in_contact=contact and ex.phase is Phase.PUSH, foot_position=foot,
                                       tripod_ready=req.mode is ControlMode.TRIPOD,
                                       standing=req.mode is not ControlMode.TRIPOD, walk_id=walk_id,
@@ -235,7 +235,7 @@ def test_stall_marks_static_and_returns_to_stance() -> None:
     tr = ScriptedTracker(w, [1.0])  # the predictor moves the box with the foot's few centimetres
     ex, _ = make(w, tr, Planner(), stall_window_s=1.0)
     ex.planner = Planner()
-    run(ex, tr, foot_moves=False)
+    run(ex, tr, foot_moves=False, foot_stops_at_m=0.03)
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.MARKED_STATIC
     assert w.get(oid).movability is Movability.STATIC
@@ -243,6 +243,49 @@ def test_stall_marks_static_and_returns_to_stance() -> None:
     assert w.get(oid).predicted_box is None and np.allclose(w.get(oid).box.center, box0.center)
     phases = [t.target for t in ex.transitions]
     assert phases.index(Phase.RETREAT) < phases.index(Phase.STAND_DOWN) < phases.index(Phase.NEXT_TASK, 1)
+
+
+def test_stall_after_the_object_gave_way_is_a_blocked_push_not_a_static_object() -> None:
+    """The box moved most of the primitive, then stopped against the wall: the foot stalls, but the
+    box is not immovable; the push ends, the visual update shows it at the end: cleared."""
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    task = plan_tasks(w).tasks[0]
+    prim = w.get(oid).primitive(task.direction)
+    assert prim is not None
+    ex, _ = make(w, tr, Planner(), stall_window_s=1.0)
+    run(ex, tr, foot_moves=False, foot_stops_at_m=prim.length_m - 0.01)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.CLEARED, rec.reason
+    assert w.get(oid).movability is not Movability.STATIC
+    assert any("blocked, not immovable" in t.reason for t in ex.transitions)
+
+
+class RoomySeeingTracker(ScriptedTracker):
+    """After the first push the visual update finds 0.10 m more room in the push's direction (the
+    tread's end was hidden behind the box when the task began)."""
+
+    extended = False
+
+    def see(self) -> None:
+        super().see()
+        if not self.extended and self.prim is not None:
+            self.extended = True
+            obj = next(iter(self.world.objects()))
+            v = self.prim.direction_vec
+            path = tuple(obj.box.translated(v * t) for t in np.linspace(0.0, 0.10, 5))
+            more = MovablePrimitive(self.prim.direction, v, obj.box.center - v * 0.125, path, PrimitiveEnd.COLLISION)
+            self.world.set_primitives(obj.id, (more,))
+
+
+def test_push_goes_on_when_a_newer_view_has_more_room() -> None:
+    w, _oid = world_with_box(0.05)
+    tr = RoomySeeingTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner())
+    run(ex, tr)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.CLEARED and rec.extensions == 1 and rec.pushes == 2, rec
+    assert any("newest view leaves 0.10 m more" in t.reason for t in ex.transitions)
 
 
 def test_push_without_foot_path_turns_to_the_other_primitive() -> None:
