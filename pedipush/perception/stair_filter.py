@@ -102,6 +102,10 @@ class StaircaseEstimator:
             self.x, self.P = update(self.x, self.P, z[ok], np.diag(r[ok]), H)
             self.x[YAW] = wrap_angle(float(self.x[YAW]))
         self.frames += 1
+        # this frame's lateral values are relative to its own centre line: move them onto the
+        # estimate's (a frame that sees one side only places the centre from the prior width)
+        lat = np.array([-math.sin(self.x[YAW]), math.cos(self.x[YAW])])
+        shift = float(np.dot(m.origin[:2] - self.x[:2], lat))
         self._ground_z = m.ground_z
         self._steps_seen = max(self._steps_seen, m.steps_seen)
         if m.top_step is not None:
@@ -114,17 +118,17 @@ class StaircaseEstimator:
                 if obs.wall and not math.isnan(obs.edge_y_m):
                     wy = self._wall_y[side]
                     wy[0] += 1
-                    wy[1] += (obs.edge_y_m - wy[1]) / wy[0]
+                    wy[1] += (obs.edge_y_m + shift - wy[1]) / wy[0]
         for i, (h, lo, hi, xl, xh) in m.steps.items():
             s = self._steps.setdefault(i, [0, 0.0, 0, 0.0, 0, 0.0, math.nan, math.nan])
             s[0] += 1
             s[1] += (h - s[1]) / s[0]
             if not math.isnan(lo):
                 s[2] += 1
-                s[3] += (lo - s[3]) / s[2]
+                s[3] += (lo + shift - s[3]) / s[2]
             if not math.isnan(hi):
                 s[4] += 1
-                s[5] += (hi - s[5]) / s[4]
+                s[5] += (hi + shift - s[5]) / s[4]
             if not math.isnan(xl):
                 s[6] = xl if math.isnan(s[6]) else min(s[6], xl)
                 s[7] = xh if math.isnan(s[7]) else max(s[7], xh)

@@ -24,7 +24,7 @@ from pedipush.planning.executor_ports import (
 from pedipush.planning.executor_types import Phase, TaskOutcome, TaskRecord, Transition
 from pedipush.planning.settings_executor import ExecutorSettings
 from pedipush.planning.task_plan import PushTask, TaskPlan, climb_corridor
-from pedipush.world.geometry import OrientedBox
+from pedipush.world.geometry import FloatArray, OrientedBox
 from pedipush.world.model import WorldModel
 from pedipush.world.objects import Movability, MovablePrimitive, ObjectStatus, PushDirection
 
@@ -77,7 +77,7 @@ class TaskPlanExecutor(MotionPhases):
         self._retreat: FootTrajectory | None = None
         self._push_open = False
         self._box_at_push: OrientedBox | None = None
-        self._progress_at_push = 0.0  # along the primitive, when the push began
+        self._task_start_xy: FloatArray | None = None  # the object's centre when its task began
 
     # ------------------------------------------------------------------ public
     @property
@@ -154,6 +154,13 @@ class TaskPlanExecutor(MotionPhases):
         box = obj.predicted_box or obj.box  # a prediction not yet confirmed is the newest estimate
         return float(np.dot(box.center - self._prim.path[0].center, self._prim.direction_vec))
 
+    def _moved_in_task_m(self) -> float:
+        """How far the object has moved along the push since its task began (world model)."""
+        assert self._rec is not None and self._prim is not None and self._task_start_xy is not None
+        obj = self.world.get(self._rec.task.object_id)
+        box = obj.predicted_box or obj.box
+        return float(np.dot(box.center[:2] - self._task_start_xy, self._prim.direction_vec[:2]))
+
     def _follow(self, traj_name: str) -> bool:
         """Send the current point of the segment's ``traj_name`` path; True when it has ended."""
         assert self._seg is not None
@@ -205,6 +212,7 @@ class TaskPlanExecutor(MotionPhases):
             )
             return
         self._prim = prim
+        self._task_start_xy = np.array(obj.box.center[:2])
         self._go(Phase.PLAN_SEGMENT, f"push {task.direction.value}, {prim.length_m:.2f} m primitive")
 
     def _on_plan_segment(self) -> None:
@@ -251,7 +259,6 @@ class TaskPlanExecutor(MotionPhases):
             assert self._rec is not None and self._prim is not None
             self._rec.pushes += 1
             self._box_at_push = self.world.get(self._rec.task.object_id).box
-            self._progress_at_push = self._progress_m()
             self.tracker.begin_push(self._rec.task.object_id, self._prim)
             self._stall.reset()
             self._go(Phase.PUSH, f"at the primitive start; push attempt {self._rec.pushes}")
@@ -269,10 +276,10 @@ class TaskPlanExecutor(MotionPhases):
         if fb.in_contact and fb.foot_position is not None:
             self.tracker.contact(oid, fb.foot_position)
             if self._stall.update(self._now, fb.foot_position) >= self.settings.stall_window_s:
-                moved = self._progress_m() - self._progress_at_push
+                moved = self._moved_in_task_m()
                 if moved >= self.settings.partial_push_thresh_m:
-                    # it gave way, then stopped (against a wall, another object, the foot's
-                    # reach): not immovable; the visual update and the evaluation decide
+                    # it gave way in this task, then stopped (against a wall, another object, at
+                    # the foot's reach): not immovable; the visual update and evaluation decide
                     self._push_open = True
                     self._go(Phase.RETREAT, f"push stalled after moving the object {moved:.2f} m: blocked, "
                              "not immovable")

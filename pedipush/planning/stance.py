@@ -35,7 +35,7 @@ STANCE_MAX_PITCH_RAD = 0.45
 #: half the robot's lateral extent in the standing pose (outer faces of the legs and feet)
 ROBOT_HALF_WIDTH_M = 0.21
 #: lateral room kept between the legs and a wall (the tripod shifts and yaws the body a little)
-WALL_CLEARANCE_M = 0.06
+WALL_CLEARANCE_M = 0.04
 # ---------------------------------------------------------------------------- push geometry
 def push_height_z(primitive: MovablePrimitive, cfg: PlanningConfig) -> float:
     """Foot-centre height of the push: push_height above the object's bottom, below its top."""
