@@ -115,11 +115,12 @@ def veil_mask(
         return out
     fwd, up = sensor_axes(sensor_rot)
     lat = 3 - fwd - up
-    rot = sensor_rot.astype(cols.dtype)
-    d_fwd, d_up, d_lat = (rot[:, k] @ cols for k in (fwd, up, lat))
+    d = sensor_rot.T.astype(cols.dtype) @ cols  # sensor axes, one BLAS call
+    d_fwd, d_up, d_lat = d[fwd], d[up], d[lat]
     half = math.tan(hfov_rad / 2) + 2 * cell if hfov_rad is not None else 2.0
     with np.errstate(divide="ignore", invalid="ignore"):
-        u, v = d_lat / d_fwd, d_up / d_fwd
+        inv = 1.0 / d_fwd
+        u, v = d_lat * inv, d_up * inv
     ut, vt, ft = u[test], v[test], d_fwd[test]
     inside = (ft > 0) & (np.abs(ut) <= half) & (np.abs(vt) <= half)  # in the image
     if not inside.any():
@@ -137,10 +138,10 @@ def veil_mask(
     for dv, du in ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)):
         near_used[1:-1, 1:-1] |= grid[1 + dv : n_rows - 1 + dv, 1 + du : n_cols - 1 + du]
     with np.errstate(invalid="ignore"):
-        iu = np.floor((u - u0) / cell)
-        iv = np.floor((v - v0) / row)
-        ok = (d_fwd > 0) & (iu >= 0) & (iu < n_cols) & (iv >= 0) & (iv < n_rows)
-    key = iv[ok].astype(np.intp) * n_cols + iu[ok].astype(np.intp)
+        fu = (u - np.float32(u0)) * np.float32(1.0 / cell)
+        fv = (v - np.float32(v0)) * np.float32(1.0 / row)
+        ok = (d_fwd > 0) & (fu >= 0) & (fu < n_cols) & (fv >= 0) & (fv < n_rows)
+    key = fv[ok].astype(np.intp) * n_cols + fu[ok].astype(np.intp)  # ≥ 0: truncation is floor
     ref = near_used.ravel()[key]
     near = np.full(n_rows * n_cols, np.inf, dtype=ranges.dtype)
     np.minimum.at(near, key[ref], ranges[ok][ref])  # each bin's nearest range

@@ -127,6 +127,23 @@ def behind_wall(box: OrientedBox, stair: Staircase | None, step_index: int, marg
     return bool(left or right)
 
 
+def _in_wall_band(points: FloatArray, stair: Staircase | None, band_m: float) -> npt.NDArray[np.bool_]:
+    """Points beside the staircase's treads within ``band_m`` of a wall's plane or past it: the
+    wall's own points the labeller left (its plane estimate a little off in this frame). An
+    object pressed against the wall loses at most that sliver of its wall side."""
+    out = np.zeros(len(points), dtype=bool)
+    if stair is None or not (stair.wall_left or stair.wall_right) or len(points) == 0:
+        return out
+    xy = (points[:, :2] - stair.origin[:2]) @ rot2(stair.yaw)
+    lo, hi = stair.lateral_extent(1)  # a walled side's extent is the wall plane on every tread
+    alongside = xy[:, 0] > 0.0
+    if stair.wall_left:
+        out |= alongside & (xy[:, 1] > hi - band_m)
+    if stair.wall_right:
+        out |= alongside & (xy[:, 1] < lo + band_m)
+    return out
+
+
 def _tread_column(points: FloatArray, stair: Staircase | None) -> npt.NDArray[np.int64]:
     if stair is None or len(points) == 0:
         return np.zeros(len(points), dtype=np.int64)
@@ -234,6 +251,7 @@ def segment_clutter(
     """Clusters of clutter-candidate points (odom, already without stair/ground/wall points)."""
     if len(points) == 0:
         return [], ClutterStats()
+    points = points[~_in_wall_band(points, stair, cfg.surface_tol_m)]
     pts = voxel_down_counted(points, cfg.clutter_voxel_m, cfg.min_voxel_points)
     dist = robot_distance(pts, robot)
     near = dist < cfg.robot_margin_m
