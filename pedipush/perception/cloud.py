@@ -115,8 +115,9 @@ def veil_mask(
         return out
     fwd, up = sensor_axes(sensor_rot)
     lat = 3 - fwd - up
-    d = sensor_rot.T.astype(cols.dtype) @ cols  # sensor axes, one BLAS call
-    d_fwd, d_up, d_lat = d[fwd], d[up], d[lat]
+    rot = sensor_rot.astype(cols.dtype)
+    # sensor-axis components, elementwise (a BLAS call here wakes its spinning thread pool)
+    d_fwd, d_up, d_lat = (rot[0, k] * cols[0] + rot[1, k] * cols[1] + rot[2, k] * cols[2] for k in (fwd, up, lat))
     half = math.tan(hfov_rad / 2) + 2 * cell if hfov_rad is not None else 2.0
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / d_fwd

@@ -130,7 +130,7 @@ def label_columns(
     if np.count_nonzero(near) < 0.6 * m_pts:  # most points far from the stairs: test the rest only
         sel = np.flatnonzero(near)
         x, y, z = x[sel], y[sel], z[sel]
-        dcols = dcols[:, sel] if dcols is not None else None
+        dcols = np.take(dcols, sel, axis=1) if dcols is not None else None
         kd = kd[sel] if kd is not None else None
         near = np.ones(len(sel), dtype=bool)
     if dcols is not None:

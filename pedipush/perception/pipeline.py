@@ -117,9 +117,9 @@ class Perception:
         if len(idx) < 50:
             return self._empty(frame, f"only {len(idx)} valid points", t0)
         if len(idx) < len(pts_all):
-            cols = cols[:, idx]
+            cols = np.take(cols, idx, axis=1)  # (np.take: several times faster than a[:, idx])
             if dcols is not None:
-                dcols, d2 = dcols[:, idx], d2[idx]
+                dcols, d2 = np.take(dcols, idx, axis=1), d2[idx]
         if dcols is not None:
             rng = np.sqrt(d2)
         timing: dict[str, float] = {}
@@ -140,7 +140,7 @@ class Perception:
             not_ground[far] = dz[far] > 0.02 + kd * np.abs(dcols[2, far])
         else:
             not_ground = np.abs(cols[2] - np.float32(gz)) > 0.02
-        ds = voxel_down(pts_all[idx[not_ground]], cfg.stair_voxel_m)
+        ds = voxel_down(np.take(pts_all, idx[not_ground], axis=0), cfg.stair_voxel_m)
         nrm = normals(ds, cfg.normal_radius_m, max_nn=10, viewpoint=sensor)
         timing["preprocess"] = 1e3 * (time.perf_counter() - t)
         t = time.perf_counter()
@@ -161,7 +161,7 @@ class Perception:
             veil = veil_mask(dcols, rng, sel, pose[:3, :3], cfg.veil_cell, cfg.veil_row, cfg.veil_min_gap_m,
                              cfg.depth_noise_coeff, cfg.veil_noise_sigmas, math.radians(cfg.camera_hfov_deg))
             sel = sel[~veil]
-        other = pts_all[idx[sel]]
+        other = np.take(pts_all, idx[sel], axis=0)
         clusters, stats = segment_clutter(
             other,
             stair,
