@@ -112,9 +112,9 @@ class StaircaseEstimator:
             self._top = m.top_step
         for side, obs in ((0, m.left), (1, m.right)):
             if obs.in_view and obs.wall is not None:
-                # a wall seen once is seldom a mistake, a wall missed often is (seen edge-on or
-                # at the image's border, hidden behind an object): a sighting counts twice
-                self._walls[side] = int(np.clip(self._walls[side] + (2 if obs.wall else -1), -6, 6))
+                # a wall seen is seldom a mistake, a wall missed often is (seen edge-on or close
+                # by, at the image's border, hidden behind an object): a sighting counts 4 misses
+                self._walls[side] = int(np.clip(self._walls[side] + (4 if obs.wall else -1), -8, 12))
                 if obs.wall and not math.isnan(obs.edge_y_m):
                     wy = self._wall_y[side]
                     wy[0] += 1

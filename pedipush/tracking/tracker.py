@@ -262,6 +262,13 @@ class Tracker:
                 if pred.contains(det.box.center[None, :], margin_m=0.1)[0]:
                     log.debug("cluster next to object %d under push ignored", oid)
                     return
+        for obj in self.world.objects():
+            # a piece of an object its detection left out (DBSCAN split a face off at a gap in
+            # the cloud): its centre lies in the object's box, and it is the smaller of the two
+            box = obj.predicted_box or obj.box
+            if _fragment(det.box, box) and box.contains(det.box.center[None, :], margin_m=0.02)[0]:
+                log.debug("cluster inside object %d taken for a piece of it", obj.id)
+                return
         s = self._stairs()
         step = None
         if s is not None:

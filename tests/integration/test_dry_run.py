@@ -108,8 +108,10 @@ def test_open_loop_baseline_runs_and_reports_prediction_errors(tmp_path: Path) -
 
 @pytest.mark.slow
 def test_partial_push_triggers_a_retry_and_still_clears(tmp_path: Path) -> None:
-    """Test hook: the box's friction jumps to 3.0 half-way through the first push (it stops under the
-    foot), and is restored once the foot has retreated."""
+    """Test hook: the box's friction jumps to 3.0 and its mass (and inertia) to 2.5 times part-way
+    through the first push (it stops under the foot: at friction 3.0 alone the foot's bounded push
+    still slid the 1.5 kg box on; friction 8.0 tipped it over), and both are restored once the foot
+    has retreated."""
     import numpy as np
 
     from pedipush.config import load_config, load_scene
@@ -127,6 +129,7 @@ def test_partial_push_triggers_a_retry_and_still_clears(tmp_path: Path) -> None:
     body = model.body("object_0").id
     geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body]
     mu0 = model.geom_friction[geoms, 0].copy()
+    mass0, inertia0 = float(model.body_mass[body]), model.body_inertia[body].copy()
     truth = SimGroundTruth(backend.handle)
     matcher = IdentityMatcher(truth)
     session = PushSession(cfg, backend, scene.camera, RunOptions(out_dir=tmp_path, rerun=False, on_plan=matcher))
@@ -139,9 +142,11 @@ def test_partial_push_triggers_a_retry_and_still_clears(tmp_path: Path) -> None:
             seg = ex._seg
             if seg is not None and now_s - ex.transitions[-1].t_s > 0.4 * seg.push.duration_s:
                 model.geom_friction[geoms, 0] = 3.0
+                model.body_mass[body], model.body_inertia[body] = 2.5 * mass0, 2.5 * inertia0
                 state["raised"] = True
         if state["raised"] and not state["restored"] and ex.phase is Phase.STAND_DOWN:
             model.geom_friction[geoms, 0] = mu0
+            model.body_mass[body], model.body_inertia[body] = mass0, inertia0
             state["restored"] = True
         after(now_s)
 
@@ -154,4 +159,5 @@ def test_partial_push_triggers_a_retry_and_still_clears(tmp_path: Path) -> None:
     assert rec.retries >= 1, "the partial push must take the retry path"
     assert any("partial push" in t.reason for t in session.executor.transitions)
     assert objs[0]["outcome"] == "cleared" and objs[0]["identity_kept"]
-    assert np.all(model.geom_friction[geoms, 0] == mu0)
+    assert np.all(model.geom_friction[geoms, 0] == mu0) and model.body_mass[body] == mass0
+    assert np.all(model.body_inertia[body] == inertia0)

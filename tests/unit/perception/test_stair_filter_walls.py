@@ -41,14 +41,14 @@ def test_walled_side_extent_is_the_wall_plane() -> None:
 
 
 def test_a_wall_seen_outlasts_as_many_frames_that_miss_it() -> None:
-    """Seen in 3 frames, then missed in 5 (edge-on, at the image border, behind an object): still a
-    wall. An open side voted open stays open."""
+    """Seen in 3 frames, then missed in 10 (edge-on, close by, behind an object): still a wall. A
+    side that keeps showing no wall is open in the end."""
     est = StaircaseEstimator(PerceptionConfig())
     for _ in range(3):
         est.update(_frame(-0.55, True))
-    for _ in range(5):
+    for _ in range(10):
         st = est.update(_frame(-0.55, False))
     assert st.wall_right
-    for _ in range(8):
+    for _ in range(10):
         st = est.update(_frame(-0.55, False))
     assert not st.wall_right  # a side that keeps showing no wall is open in the end

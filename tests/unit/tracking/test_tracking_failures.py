@@ -133,3 +133,15 @@ def test_partial_view_icp_cannot_place_leaves_the_model_alone() -> None:
     assert (oid, "partial") in rep.matched and oid in rep.icp_rejected and not rep.created
     assert np.allclose(after.box.center, before.box.center) and np.allclose(after.box.size, before.box.size)
     assert len(after.cloud) == len(before.cloud) and after.last_seen_s == 1.0
+
+
+def test_piece_split_off_an_object_is_not_a_new_object() -> None:
+    """DBSCAN splits a face strip off a box at a gap in the cloud: the strip, inside the tracked
+    box, is a piece of it, not a second object."""
+    pose = sensor_pose()
+    tr, oid = _tracked(pose)
+    box = tr.world.get(oid).box
+    rng = np.random.default_rng(2)
+    piece = box.center + np.array([0.0, box.size[1] / 2 - 0.02, 0.0]) + rng.uniform(-0.02, 0.02, (60, 3))
+    rep = tr.update([detect(box_at(0.0), pose, seed=7), Detection(stair_box(piece, STAIRS), piece)], 1.0, pose)
+    assert not rep.created and len(tr.world.objects()) == 1
