@@ -147,19 +147,21 @@ class TaskPlanExecutor(MotionPhases):
         self.request = ControlRequest(ControlMode.STAND)
         self._go(Phase.STAND_DOWN, f"task failed: {reason}")
 
+    def _newest_center(self) -> FloatArray:
+        """The task object's centre: a prediction not yet confirmed is the newest estimate."""
+        assert self._rec is not None
+        obj = self.world.get(self._rec.task.object_id)
+        return np.asarray((obj.predicted_box or obj.box).center)
+
     def _progress_m(self) -> float:
         """How far the object has moved along the task's primitive (from the world model)."""
-        assert self._rec is not None and self._prim is not None
-        obj = self.world.get(self._rec.task.object_id)
-        box = obj.predicted_box or obj.box  # a prediction not yet confirmed is the newest estimate
-        return float(np.dot(box.center - self._prim.path[0].center, self._prim.direction_vec))
+        assert self._prim is not None
+        return float(np.dot(self._newest_center() - self._prim.path[0].center, self._prim.direction_vec))
 
     def _moved_in_task_m(self) -> float:
         """How far the object has moved along the push since its task began (world model)."""
-        assert self._rec is not None and self._prim is not None and self._task_start_xy is not None
-        obj = self.world.get(self._rec.task.object_id)
-        box = obj.predicted_box or obj.box
-        return float(np.dot(box.center[:2] - self._task_start_xy, self._prim.direction_vec[:2]))
+        assert self._prim is not None and self._task_start_xy is not None
+        return float(np.dot(self._newest_center()[:2] - self._task_start_xy, self._prim.direction_vec[:2]))
 
     def _follow(self, traj_name: str) -> bool:
         """Send the current point of the segment's ``traj_name`` path; True when it has ended."""
