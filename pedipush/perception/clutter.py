@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -134,13 +135,15 @@ def _in_wall_band(points: FloatArray, stair: Staircase | None, band_m: float) ->
     out = np.zeros(len(points), dtype=bool)
     if stair is None or not (stair.wall_left or stair.wall_right) or len(points) == 0:
         return out
-    xy = (points[:, :2] - stair.origin[:2]) @ rot2(stair.yaw)
+    c, s = math.cos(stair.yaw), math.sin(stair.yaw)
+    dx, dy = points[:, 0] - stair.origin[0], points[:, 1] - stair.origin[1]
+    y = dy * c - dx * s  # stair frame, elementwise (no BLAS thread pool for a 2×2 rotation)
     lo, hi = stair.lateral_extent(1)  # a walled side's extent is the wall plane on every tread
-    alongside = xy[:, 0] > 0.0
+    alongside = dx * c + dy * s > 0.0
     if stair.wall_left:
-        out |= alongside & (xy[:, 1] > hi - band_m)
+        out |= alongside & (y > hi - band_m)
     if stair.wall_right:
-        out |= alongside & (xy[:, 1] < lo + band_m)
+        out |= alongside & (y < lo + band_m)
     return out
 
 
