@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 import logging
 import queue
 import threading
@@ -48,11 +49,7 @@ GAP_BUCKETS_MS: tuple[float, ...] = (5.0, 10.0, 20.0, 30.0, 50.0, 100.0, 200.0)
 
 def gap_bucket(gap_s: float) -> int:
     """Index of ``gap_s`` in a GAP_BUCKETS_MS histogram (the last one: longer than every edge)."""
-    ms = gap_s * 1e3
-    for i, edge in enumerate(GAP_BUCKETS_MS):
-        if ms <= edge:
-            return i
-    return len(GAP_BUCKETS_MS)
+    return bisect.bisect_left(GAP_BUCKETS_MS, gap_s * 1e3)
 
 
 def gap_histogram(counts: list[int]) -> dict[str, int]:
