@@ -3,26 +3,27 @@
 A campaign directory holds ``campaign.json`` (the trial list, so ``--resume DIR`` needs nothing
 else), ``scenes/`` (generated scene files), ``trials/<id>.json`` (one results.json entry per
 finished trial, written as it finishes), ``logs/<id>.log`` (each trial process's output) and
-``campaign.log`` (``start``/``done`` lines). Every trial runs ``python -m pedipush.eval.campaign``
-in a fresh process under a wall-clock limit: a crash, a fall or a timeout is that trial's outcome
-and the others go on. The local pool and Ray run the same per-trial function.
+``campaign.log`` (``start``/``done`` lines). Every trial runs in a fresh process (forked from a
+fork server that has the trial code imported) under a wall-clock limit: a crash, a fall or a
+timeout is that trial's outcome and the others go on. The local pool and Ray run the same per-trial function.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import logging
+import multiprocessing
+import multiprocessing.context
+import multiprocessing.process
 import os
 import signal
 import socket
-import subprocess
 import sys
 import tempfile
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -337,37 +338,77 @@ def run_isolated(
     run_dir: Path | None = None,
     stop: threading.Event | None = None,
 ) -> dict[str, Any]:
-    """Run one trial in a fresh Python process under a wall-clock limit; always returns an entry."""
+    """Run one trial in its own process under a wall-clock limit; always returns an entry.
+
+    The process is forked from a fork server that has already imported the trial's code (see
+    :data:`TRIAL_PRELOAD`), so a trial starts in milliseconds instead of paying about 4 s of
+    imports; it is still a fresh process per trial, with nothing shared but the imported modules.
+    """
     t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="pedipush-trial-") as tmp:
-        spec_file, result_file = Path(tmp) / "trial.json", Path(tmp) / "result.json"
-        spec_file.write_text(json.dumps(trial.to_json()))
-        cmd = [sys.executable, "-m", "pedipush.eval.campaign", str(spec_file), str(result_file)]
-        if run_dir is not None:
-            cmd += ["--run-dir", str(run_dir)]
-        sink = open(log_file, "w") if log_file is not None else open(Path(tmp) / "trial.log", "w")
-        with sink:
-            proc = subprocess.Popen(
-                cmd, stdout=sink, stderr=subprocess.STDOUT, start_new_session=True, env=_child_env()
-            )
-            reason = ""
-            while proc.poll() is None:
-                if time.monotonic() - t0 > timeout_s:
-                    reason = f"timeout: no result within the {timeout_s:.0f} s wall-clock limit"
-                elif stop is not None and stop.is_set():
-                    reason = "crash: interrupted"
-                if reason:
-                    _stop_process(proc)
-                    break
-                time.sleep(POLL_S)
+        result_file = Path(tmp) / "result.json"
+        log = log_file if log_file is not None else Path(tmp) / "trial.log"
+        proc = _trial_context().Process(
+            target=_trial_process_main,
+            args=(trial.to_json(), str(result_file), None if run_dir is None else str(run_dir), str(log)),
+            name=f"trial-{trial.id}",
+        )
+        proc.start()
+        reason = ""
+        while proc.is_alive():
+            if time.monotonic() - t0 > timeout_s:
+                reason = f"timeout: no result within the {timeout_s:.0f} s wall-clock limit"
+            elif stop is not None and stop.is_set():
+                reason = "crash: interrupted"
+            if reason:
+                _stop_process(proc)
+                break
+            proc.join(POLL_S)
+        proc.join()
         wall = time.monotonic() - t0
         if not reason and result_file.is_file():
             entry: dict[str, Any] = json.loads(result_file.read_text())
-            entry["process_wall_time_s"] = round(wall, 3)  # with the process start (imports, scene build)
+            entry["process_wall_time_s"] = round(wall, 3)  # with the process start and the scene build
             return entry
         if not reason:
-            reason = f"crash: trial process exited with code {proc.returncode} and no result"
+            reason = f"crash: trial process exited with code {proc.exitcode} and no result"
         return aborted_entry(trial, reason, wall)
+
+
+#: modules the fork server imports once, before it forks trial processes
+TRIAL_PRELOAD = ("pedipush.eval.runner", "sim_backend.backend")
+_TRIAL_CONTEXT: multiprocessing.context.ForkServerContext | None = None
+_TRIAL_CONTEXT_LOCK = threading.Lock()
+
+
+def _trial_context() -> multiprocessing.context.ForkServerContext:
+    """The process context of trial processes: a fork server with the trial code imported
+    (started on first use, with this pedipush first on its path and MUJOCO_GL set)."""
+    global _TRIAL_CONTEXT
+    with _TRIAL_CONTEXT_LOCK:
+        if _TRIAL_CONTEXT is None:
+            os.environ.update({k: v for k, v in _child_env().items() if k in ("PYTHONPATH", "MUJOCO_GL")})
+            ctx = multiprocessing.get_context("forkserver")
+            ctx.set_forkserver_preload(list(TRIAL_PRELOAD))
+            _TRIAL_CONTEXT = ctx
+        return _TRIAL_CONTEXT
+
+
+def _trial_process_main(trial_json: dict[str, Any], result_file: str, run_dir: str | None, log_file: str) -> None:
+    """Body of a trial process: its own session (so a stop reaches its children), its output in
+    the trial's log, then the trial."""
+    os.setsid()
+    fd = os.open(log_file, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+    logging.basicConfig(level=os.environ.get("PEDIPUSH_LOG", "WARNING").upper(), format="%(name)s: %(message)s")
+    signal.signal(signal.SIGTERM, signal.default_int_handler)  # a stop request unwinds (sim closed)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    trial = CampaignTrial.from_json(trial_json)
+    _run_in_this_process(trial, Path(result_file), None if run_dir is None else Path(run_dir))
 
 
 def _child_env() -> dict[str, str]:
@@ -381,18 +422,17 @@ def _child_env() -> dict[str, str]:
     return env
 
 
-def _stop_process(proc: subprocess.Popen[bytes]) -> None:
+def _stop_process(proc: multiprocessing.process.BaseProcess) -> None:
     """SIGTERM the trial's process group, SIGKILL it after a grace period."""
-    for sig, wait_s in ((signal.SIGTERM, KILL_GRACE_S), (signal.SIGKILL, KILL_GRACE_S)):
+    for sig in (signal.SIGTERM, signal.SIGKILL):
         try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
+            os.killpg(proc.pid or 0, sig)
+        except (ProcessLookupError, PermissionError):
+            if proc.is_alive():  # not yet its own session leader
+                os.kill(proc.pid or 0, sig)
+        proc.join(KILL_GRACE_S)
+        if not proc.is_alive():
             return
-        try:
-            proc.wait(wait_s)
-            return
-        except subprocess.TimeoutExpired:
-            continue
 
 
 # --------------------------------------------------------------------------- executors
@@ -602,20 +642,3 @@ def write_outputs(out_dir: Path, entries: Sequence[dict[str, Any]], campaign: Ca
     _write_json(out_dir / "results.json", doc)
     write_report(doc, out_dir)
     return doc
-
-
-def _main(argv: Iterable[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description="Run one campaign trial (internal: used by pedipush eval).")
-    ap.add_argument("trial_json", type=Path)
-    ap.add_argument("result_json", type=Path)
-    ap.add_argument("--run-dir", type=Path, default=None)
-    args = ap.parse_args(list(argv) if argv is not None else None)
-    logging.basicConfig(level=os.environ.get("PEDIPUSH_LOG", "WARNING").upper(), format="%(name)s: %(message)s")
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    signal.signal(signal.SIGTERM, signal.default_int_handler)  # a stop request unwinds (sim closed)
-    trial = CampaignTrial.from_json(json.loads(args.trial_json.read_text()))
-    return _run_in_this_process(trial, args.result_json, args.run_dir)
-
-
-if __name__ == "__main__":
-    sys.exit(_main())
