@@ -147,7 +147,7 @@ def bench_stream(
     json_out: JsonOpt = False,
 ) -> None:
     """Joint-stream round trip through the fake Spot: sustained rate and latency (user_command_key)."""
-    from drivers.spot.bench import run_stream_bench
+    from cli.bench.spot_stream import run_stream_bench
 
     with console.status(f"streaming joint commands for {seconds:.0f} s…"):
         figures = run_stream_bench(seconds, rate_hz, scene)

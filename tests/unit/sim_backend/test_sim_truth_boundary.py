@@ -23,9 +23,6 @@ ROOT = Path(__file__).resolve().parents[3]
 ROBOT_SIDE = ("pedipush", "hal", "drivers")
 SIM_TRUTH = ("mujoco", "sim_backend")
 CONTROLLER = ("pedipush.control", "pedipush.planning", "pedipush.tracking", "pedipush.perception")
-#: Bench code that still sits under a robot-side package (it drives the real driver against the
-#: fake Spot, so it may import both): to move to cli/bench/ by the drivers' owner. Nothing else.
-BENCH_EXCEPTIONS = {"drivers/spot/bench.py"}
 
 
 def _imports(package: str) -> list[tuple[str, str]]:
@@ -49,7 +46,7 @@ def _under(name: str, roots: tuple[str, ...]) -> bool:
 def test_robot_side_does_not_import_sim_truth(package: str) -> None:
     """No module under pedipush/, hal/ or drivers/ imports MuJoCo or the sim (its data, contacts,
     true poses): all it sees comes through the hal Robot / DepthCamera protocols."""
-    bad = [(f, m) for f, m in _imports(package) if _under(m, SIM_TRUTH) and f not in BENCH_EXCEPTIONS]
+    bad = [(f, m) for f, m in _imports(package) if _under(m, SIM_TRUTH)]
     assert not bad, f"robot-side modules import sim truth: {bad}"
 
 

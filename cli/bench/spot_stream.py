@@ -1,4 +1,4 @@
-"""Joint-stream benchmark: the unmodified driver against an in-process fake Spot."""
+"""Joint-stream benchmark (bench code, app layer): the unmodified driver against an in-process fake Spot."""
 
 from __future__ import annotations
 
@@ -15,26 +15,33 @@ from drivers.spot.robot import SpotRobot
 from drivers.spot.session import PASSWORD_ENV, USER_ENV, SessionOptions, SpotSession
 from hal.clock import WallClock
 from hal.errors import SafetyStopError
+from hal.robot_description import robot_description
 from hal.types import JointCommand
+from sim_backend.fake_spot.server import DEFAULT_USERNAME, FakeSpotServer, open_plant
 
 log = logging.getLogger(__name__)
+
+#: N·m/rad and N·m·s/rad per leg (hx, hy, kn): the Spot SDK example's joint gains, stiffer than
+#: the description's sim defaults; the bench streams a hold at these to load the stream as the SDK does
+SDK_EXAMPLE_KP = (624.0, 936.0, 286.0)
+SDK_EXAMPLE_KD = (5.2, 5.2, 2.04)
 
 
 def run_stream_bench(seconds: float, rate_hz: float, scene: Path | None = None) -> dict[str, Any]:
     """Stream ``rate_hz`` commands for ``seconds``; returns rates, latency and loss figures."""
-    from sim_backend.fake_spot.server import DEFAULT_USERNAME, FakeSpotServer, open_plant
-
     password = secrets.token_urlsafe(12)
     saved = {k: os.environ.get(k) for k in (USER_ENV, PASSWORD_ENV)}
     os.environ[USER_ENV], os.environ[PASSWORD_ENV] = DEFAULT_USERNAME, password
     server = FakeSpotServer(open_plant(scene), password=password)
     addr = server.start()
-    lo, hi = np.array([-0.785, -0.899, -2.793] * 4), np.array([0.785, 2.295, -0.255] * 4)
-    robot = SpotRobot(SpotSession(SessionOptions(addr.host, addr.port, addr.ca_path)), WallClock(), lo, hi)
+    desc = robot_description()  # the joint limits the driver clamps to
+    robot = SpotRobot(
+        SpotSession(SessionOptions(addr.host, addr.port, addr.ca_path)), WallClock(), desc.joint_lower, desc.joint_upper
+    )
     try:
         robot.connect()
         q = robot.read_state().joints.position.copy()
-        kp, kd = np.array([624.0, 936.0, 286.0] * 4), np.array([5.2, 5.2, 2.04] * 4)
+        kp, kd = np.array(SDK_EXAMPLE_KP * 4), np.array(SDK_EXAMPLE_KD * 4)
         robot.enter_joint_control()
         period = 1.0 / rate_hz
         t0 = time.monotonic()
