@@ -71,7 +71,6 @@ spot:  # Real Spot connection settings (credentials come from the environment on
 planning:  # Voxel A* / OMPL foot path planning, leg reach and time parameterisation.
   planner: astar  # foot path planner: voxel A* (deterministic) or OMPL
   voxel_m: 0.02  # A* grid cell (m): fine enough for the 1 cm margin around a 3.6 cm foot
-  foot_radius_m: 0.036  # Spot's foot sphere radius (m)
   margin_m: 0.01  # free-flight clearance between the foot sphere and any geometry (m)
   push_height_m: 0.07  # foot centre above the tread the object rests on
   standoff_m: 0.05  # pre-contact gap behind the push start (engage segment)

@@ -14,6 +14,7 @@ import numpy.typing as npt
 from pedipush.planning.foot_path_collision import CollisionChecker, object_label, sample_polyline
 from pedipush.planning.foot_path_smooth import cut_corners, path_length, shortcut, time_parameterise
 from pedipush.planning.legs import (
+    FOOT_RADIUS_M,
     BodyPose,
     PlanningError,
     ReachTable,
@@ -52,7 +53,7 @@ class PlanningWorld:
         return CollisionChecker.from_world(
             self.staircase,
             self.boxes,
-            cfg.foot_radius_m,
+            FOOT_RADIUS_M,
             self.ground_z,
             wall_height_m=cfg.wall_height_m,
             wall_thickness_m=cfg.wall_thickness_m,
@@ -65,7 +66,7 @@ class PlanningWorld:
         margin + one voxel from every object (object boxes are estimates; the locomotion refuses a
         foothold on an object)."""
         checker = self.checker(cfg)
-        objects = CollisionChecker.from_world(None, self.boxes, cfg.foot_radius_m)
+        objects = CollisionChecker.from_world(None, self.boxes, FOOT_RADIUS_M)
         room = cfg.margin_m + cfg.voxel_m
 
         # footholds off the tread edges (the terrain stance model) stand 6 cm from a riser

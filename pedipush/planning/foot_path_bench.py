@@ -11,7 +11,7 @@ import numpy as np
 from pedipush.config import load_scene
 from pedipush.planning.foot_path import NoPathError, PlannerBase, PlanningWorld
 from pedipush.planning.foot_path_worlds import random_layout, straight_primitive, world_from_scene
-from pedipush.planning.legs import UnreachableError
+from pedipush.planning.legs import FOOT_RADIUS_M, UnreachableError
 from pedipush.planning.ompl_planner import OmplPlanner
 from pedipush.planning.settings import PlanningConfig
 from pedipush.planning.stance import choose_stance
@@ -88,7 +88,7 @@ def bench_planning(
     """Figures per planner for the scenes' pushes and for random layouts (nothing asserted)."""
     cfg = cfg or PlanningConfig()
     sc, lay = scene_cases(scenes), layout_cases(layouts)
-    out: dict[str, object] = {"voxel_m": cfg.voxel_m, "margin_m": cfg.margin_m, "foot_radius_m": cfg.foot_radius_m}
+    out: dict[str, object] = {"voxel_m": cfg.voxel_m, "margin_m": cfg.margin_m, "foot_radius_m": FOOT_RADIUS_M}
     for planner in (AStarVoxelPlanner(cfg), OmplPlanner(cfg)):
         out[planner.name] = {"scenes": _stats(planner, sc, repeats), "layouts": _stats(planner, lay, 1)}
     return out

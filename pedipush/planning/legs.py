@@ -20,6 +20,7 @@ THIGH = np.array(_LEG.thigh)  # hy → knee in the thigh's (x, z) plane
 SHANK = _LEG.shank_m  # knee → foot centre, straight down the shank
 SHANK_CAPSULE_M = _LEG.shank_capsule_m  # the lower-leg capsule ends here (then the foot sphere)
 SHANK_RADIUS_M = _LEG.shank_radius_m
+FOOT_RADIUS_M = _LEG.foot_radius_m  # the foot sphere (m); foot positions are its centre
 LIMITS = np.array(robot_description().leg_limits)  # (3, 2) hx, hy, kn
 STANDING = np.array(robot_description().standing_leg)
 FRONT_LEGS = ("fl", "fr")
@@ -242,9 +243,9 @@ def check_reach(leg: str, body: BodyPose, points_odom: FloatArray, cfg: Planning
     return float(m.min())
 
 
-def standing_height(cfg: PlanningConfig) -> float:
+def standing_height() -> float:
     """Body height over the support at which the standing-pose foot sphere just touches it."""
-    return cfg.foot_radius_m - float(leg_fk("fl", STANDING)[0, 2])
+    return FOOT_RADIUS_M - float(leg_fk("fl", STANDING)[0, 2])
 
 
 def rest_foot(leg: str, body: BodyPose) -> FloatArray:

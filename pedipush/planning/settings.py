@@ -13,7 +13,8 @@ NonNegFloat = Annotated[float, Field(ge=0)]
 class PlanningConfig(BaseModel):
     """Voxel A* / OMPL foot path planning, leg reach and time parameterisation.
 
-    Clearances: the foot is a sphere of ``foot_radius_m``; free-flight parts of a path keep at
+    Clearances: the foot is the robot description's foot sphere (``legs.FOOT_RADIUS_M``, a
+    kinematic constant, not a setting); free-flight parts of a path keep at
     least ``margin_m`` between the sphere and any geometry. Contact parts (lift-off from the
     rest foothold, the engage segment onto the object face, the push itself, touchdown) may
     touch but never penetrate.
@@ -24,7 +25,6 @@ class PlanningConfig(BaseModel):
     planner: Literal["astar", "ompl"] = "astar"  # foot path planner: voxel A* (deterministic) or OMPL
     #: A* grid cell (m): fine enough for the 1 cm margin around a 3.6 cm foot
     voxel_m: Annotated[float, Field(ge=0.005, le=0.1)] = 0.02
-    foot_radius_m: PositiveFloat = 0.036  # Spot's foot sphere radius (m)
     margin_m: NonNegFloat = 0.01  # free-flight clearance between the foot sphere and any geometry (m)
     push_height_m: PositiveFloat = 0.07  # foot centre above the tread the object rests on
     standoff_m: PositiveFloat = 0.05  # pre-contact gap behind the push start (engage segment)

@@ -11,6 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pedipush.planning.legs import (
+    FOOT_RADIUS_M,
     FRONT_LEGS,
     HIP_X,
     SHANK_RADIUS_M,
@@ -62,7 +63,7 @@ def push_points(primitive: MovablePrimitive, d: npt.ArrayLike, cfg: PlanningConf
     """Foot centres (N, 3) at push distances ``d``: the contact point backed off by the radius."""
     d = np.atleast_1d(np.asarray(d, dtype=np.float64))
     u = primitive.direction_vec / np.linalg.norm(primitive.direction_vec)
-    p = primitive.start + d[:, None] * u - cfg.foot_radius_m * u
+    p = primitive.start + d[:, None] * u - FOOT_RADIUS_M * u
     p[:, 2] = push_height_z(primitive, cfg)
     return np.asarray(p)
 
@@ -219,13 +220,13 @@ def stance_pose(
     flat = BodyPose(x, y, yaw, 0.0)
     if not cfg.stance_on_terrain:
         front_z = max(terrain_z(stairs, rest_foot(f, flat), ground_z) for f in FRONT_LEGS)
-        return BodyPose(x, y, yaw, front_z + standing_height(cfg))
+        return BodyPose(x, y, yaw, front_z + standing_height())
     nominal = leg_fk("fl", STANDING)[0]
     feet_b = np.array([nominal * [1.0, s, 1.0] - [dx, 0.0, 0.0] for dx in (0.0, 2 * HIP_X) for s in (1.0, -1.0)])
     z = np.array([foothold(stairs, p, yaw, ground_z)[2] for p in flat.to_odom(feet_b)])
     front, hind = float(z[:2].mean()), float(z[2:].mean())
     pitch = float(np.clip(-math.atan2(front - hind, 2 * HIP_X), -STANCE_MAX_PITCH_RAD, STANCE_MAX_PITCH_RAD))
-    return BodyPose(x, y, yaw, float(z.mean()) + standing_height(cfg), pitch)
+    return BodyPose(x, y, yaw, float(z.mean()) + standing_height(), pitch)
 
 
 def stance_rest_foot(
@@ -235,10 +236,10 @@ def stance_rest_foot(
     (with ``cfg.stance_on_terrain``; else at its nominal spot, on the support below)."""
     if not cfg.stance_on_terrain:
         rest = rest_foot(leg, body)
-        rest[2] = max(rest[2], terrain_z(stairs, rest, ground_z) + cfg.foot_radius_m)
+        rest[2] = max(rest[2], terrain_z(stairs, rest, ground_z) + FOOT_RADIUS_M)
         return rest
     f = foothold(stairs, rest_foot(leg, body), body.yaw, ground_z)
-    return np.array([f[0], f[1], f[2] + cfg.foot_radius_m])
+    return np.array([f[0], f[1], f[2] + FOOT_RADIUS_M])
 
 
 def stance_for(

@@ -20,7 +20,7 @@ from pedipush.planning.foot_path import (
 )
 from pedipush.planning.foot_path_bench import scene_cases
 from pedipush.planning.foot_path_worlds import random_layout, straight_primitive, world_from_scene
-from pedipush.planning.legs import BodyPose, standing_height
+from pedipush.planning.legs import FOOT_RADIUS_M, BodyPose, standing_height
 from pedipush.planning.ompl_planner import OmplPlanner
 from pedipush.planning.settings import PlanningConfig
 from pedipush.planning.stance import choose_stance
@@ -28,7 +28,7 @@ from pedipush.planning.voxel_planner import AStarVoxelPlanner
 from pedipush.world import OrientedBox, PushDirection, Staircase, WorldModel
 
 CFG = PlanningConfig()
-R = CFG.foot_radius_m
+R = FOOT_RADIUS_M
 
 
 # ----------------------------------------------------------------- independent ground-truth geometry
@@ -216,7 +216,7 @@ def test_plan_contract_phases_timing_and_contact_points() -> None:
 def test_unreachable_stance_is_rejected_with_reason() -> None:
     world = world_from_scene(load_scene(DEFAULT_SCENE))
     prim = straight_primitive(world, 1, PushDirection.LEFT, 1)
-    far = BodyPose(0.0, 0.0, 0.0, standing_height(CFG))
+    far = BodyPose(0.0, 0.0, 0.0, standing_height())
     with pytest.raises(UnreachableError, match="workspace"):
         AStarVoxelPlanner(CFG).plan(world, 1, prim, far, leg="fr")
 

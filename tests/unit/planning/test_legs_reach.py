@@ -9,6 +9,7 @@ import pytest
 
 from pedipush.planning.foot_path_worlds import straight_primitive, world_from_scene
 from pedipush.planning.legs import (
+    FOOT_RADIUS_M,
     FRONT_LEGS,
     LIMITS,
     STANDING,
@@ -64,8 +65,8 @@ def test_fk_matches_pinocchio_model() -> None:
 
 
 def test_standing_pose_and_lateral_travel() -> None:
-    assert 0.45 < standing_height(CFG) < 0.48  # REFERENCE: body ≈ 0.46 m standing
-    body = BodyPose(0.0, 0.0, 0.0, standing_height(CFG))
+    assert 0.45 < standing_height() < 0.48  # REFERENCE: body ≈ 0.46 m standing
+    body = BodyPose(0.0, 0.0, 0.0, standing_height())
     ys = np.arange(-0.7, 0.4, 0.005)
     pts = np.column_stack([np.full_like(ys, 0.55), ys, np.full_like(ys, 0.24)])  # tread-1 push height
     ok = ys[reach_margin("fr", body, pts, CFG) >= CFG.min_reach_margin_rad]
@@ -86,7 +87,7 @@ def test_reach_table_agrees_with_exact_ik() -> None:
 def test_unreachable_push_is_rejected_with_reason() -> None:
     w = world_from_scene(_scene())
     prim = straight_primitive(w, 1, PushDirection.LEFT, 1)
-    far = BodyPose(-0.5, 0.0, 0.0, standing_height(CFG))
+    far = BodyPose(-0.5, 0.0, 0.0, standing_height())
     with pytest.raises(UnreachableError) as e:
         reachable_segment(prim, "fr", far, CFG)
     assert "outside the fr leg's workspace" in e.value.reason
@@ -109,7 +110,7 @@ def test_leg_choice_by_margin_at_a_fixed_stance() -> None:
     prim = straight_primitive(w, 1, PushDirection.LEFT, 1)
     p0 = prim.start
     # body well to the right of the contact: only the left leg can reach it
-    body = BodyPose(float(p0[0]) - 0.55, float(p0[1]) - 0.30, 0.0, standing_height(CFG))
+    body = BodyPose(float(p0[0]) - 0.55, float(p0[1]) - 0.30, 0.0, standing_height())
     seg = select_leg(prim, body, CFG)
     assert seg.leg == "fl"
     with pytest.raises(UnreachableError):
@@ -141,6 +142,6 @@ def test_long_primitive_split_into_segments_with_next_body_pose() -> None:
 
 
 def test_rest_foot_touches_flat_ground() -> None:
-    body = BodyPose(0.0, 0.0, 0.3, standing_height(CFG))
+    body = BodyPose(0.0, 0.0, 0.3, standing_height())
     for leg in FRONT_LEGS:
-        assert abs(rest_foot(leg, body)[2] - CFG.foot_radius_m) < 1e-12
+        assert abs(rest_foot(leg, body)[2] - FOOT_RADIUS_M) < 1e-12
