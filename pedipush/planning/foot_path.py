@@ -31,6 +31,18 @@ from pedipush.world.geometry import FloatArray
 log = logging.getLogger(__name__)
 
 CONTACT_TOL_M = 1e-3  # contact phases may touch; at most this much (numerical) penetration
+#: free-flight paths are checked against the exact IK at points this far apart (m)
+REACH_CHECK_STEP_M = 0.01
+#: a search keeps the solids within foot radius + margin + this of its region (m)
+NEAR_SOLIDS_PAD_M = 0.05
+#: search grid scales (× grid_padding_m and grid_ceiling_m around start and goal), tried in order
+SEARCH_SCALES = (1.0, 2.0)
+#: the pre-contact gap shrinks to these fractions of standoff_m when a neighbour leaves less room
+STANDOFF_FRACTIONS = (1.0, 0.75, 0.5, 0.3)
+#: the shortest pre-contact gap keeps this much beyond the free-flight margin (m)
+MIN_STANDOFF_BEYOND_MARGIN_M = 0.005
+#: a plan's reported clearance is the minimum over its free-flight paths sampled this finely (m)
+CLEARANCE_SAMPLE_M = 0.002
 
 
 class NoPathError(PlanningError):
@@ -66,7 +78,13 @@ class PlanningWorld:
         margin + one voxel from every object (object boxes are estimates; the locomotion refuses a
         foothold on an object)."""
         checker = self.checker(cfg)
-        objects = CollisionChecker.from_world(None, self.boxes, FOOT_RADIUS_M)
+        objects = CollisionChecker.from_world(
+            None,
+            self.boxes,
+            FOOT_RADIUS_M,
+            wall_height_m=cfg.wall_height_m,
+            wall_thickness_m=cfg.wall_thickness_m,
+        )
         room = cfg.margin_m + cfg.voxel_m
 
         # footholds off the tread edges (the terrain stance model) stand 6 cm from a riser
@@ -191,7 +209,7 @@ class PlannerBase:
     def segment_ok(self, a: FloatArray, b: FloatArray, checker: CollisionChecker, leg: str, body: BodyPose) -> bool:
         if not checker.segment_free(a, b, self.cfg.margin_m):
             return False
-        return bool(self.reach_ok(leg, body, sample_polyline(np.array([a, b]), 0.01)).all())
+        return bool(self.reach_ok(leg, body, sample_polyline(np.array([a, b]), REACH_CHECK_STEP_M)).all())
 
     def _contact(self, what: str, a: FloatArray, b: FloatArray, checker: CollisionChecker) -> None:
         if not checker.segment_free(a, b, -CONTACT_TOL_M, step_m=CONTACT_TOL_M):
@@ -215,12 +233,13 @@ class PlannerBase:
                 )
             check_reach(leg, body, p[None], self.cfg, f"{what} {label}")
         pad = self.cfg.grid_padding_m
-        up = np.array([0.0, 0.0, 2 * self.cfg.grid_ceiling_m])
-        region = (np.minimum(a, b) - 2 * pad, np.maximum(a, b) + 2 * pad + up)
-        checker = checker.near(*region, checker.foot_radius_m + self.cfg.margin_m + 0.05)
+        widest = max(SEARCH_SCALES)  # the region every search scale stays within
+        up = np.array([0.0, 0.0, widest * self.cfg.grid_ceiling_m])
+        region = (np.minimum(a, b) - widest * pad, np.maximum(a, b) + widest * pad + up)
+        checker = checker.near(*region, checker.foot_radius_m + self.cfg.margin_m + NEAR_SOLIDS_PAD_M)
         if self.segment_ok(a, b, checker, leg, body):
             return FreePath(np.array([a, b]))
-        for scale in (1.0, 2.0):
+        for scale in SEARCH_SCALES:
             lo = np.minimum(a, b) - pad * scale
             hi = np.maximum(a, b) + pad * scale
             hi[2] = max(a[2], b[2]) + self.cfg.grid_ceiling_m * scale
@@ -239,7 +258,7 @@ class PlannerBase:
 
     def _polyline_ok(self, path: FloatArray, checker: CollisionChecker, leg: str, body: BodyPose) -> bool:
         return checker.path_free(path, self.cfg.margin_m) and bool(
-            self.reach_ok(leg, body, sample_polyline(path, 0.01)).all()
+            self.reach_ok(leg, body, sample_polyline(path, REACH_CHECK_STEP_M)).all()
         )
 
     def _reverse(
@@ -255,8 +274,8 @@ class PlannerBase:
 
     def _standoff(self, p0: FloatArray, u: FloatArray, checker: CollisionChecker) -> float:
         """The configured pre-contact gap, shortened when a neighbour leaves less room behind."""
-        for f in (1.0, 0.75, 0.5, 0.3):
-            d = max(self.cfg.standoff_m * f, self.cfg.margin_m + 0.005)
+        for f in STANDOFF_FRACTIONS:
+            d = max(self.cfg.standoff_m * f, self.cfg.margin_m + MIN_STANDOFF_BEYOND_MARGIN_M)
             if checker.is_free(p0 - d * u, self.cfg.margin_m):
                 return d
         return self.cfg.standoff_m  # _free reports the blocked pre-contact point
@@ -321,8 +340,8 @@ class PlannerBase:
         retreat = self._timed("return", np.vstack([p1, ret.points, rest]))
         margin = min(check_reach(leg, body, tr.positions, c, f"{tr.phase} path") for tr in (approach, push, retreat))
         clear = min(
-            float(before.clearance(sample_polyline(go.points, 0.002)).min()),
-            float(after.clearance(sample_polyline(ret.points, 0.002)).min()),
+            float(before.clearance(sample_polyline(go.points, CLEARANCE_SAMPLE_M)).min()),
+            float(after.clearance(sample_polyline(ret.points, CLEARANCE_SAMPLE_M)).min()),
         )
         dt, cpu = time.perf_counter() - t0, time.process_time() - cpu0
         log.debug("%s: %s leg, push %.3f..%.3f m, %.1f ms", self.name, leg, seg.d0_m, seg.d1_m, dt * 1e3)

@@ -21,6 +21,8 @@ from pedipush.world import MovablePrimitive, PushDirection
 log = logging.getLogger(__name__)
 
 Case = tuple[str, PlanningWorld, int, MovablePrimitive]
+#: a scene's object and direction is a bench case when its straight push is at least this long (m)
+MIN_CASE_PUSH_M = 0.03
 
 
 def scene_cases(scenes: Iterable[Path]) -> list[Case]:
@@ -32,7 +34,7 @@ def scene_cases(scenes: Iterable[Path]) -> list[Case]:
         for oid, obj in zip(sorted(world.boxes), scene.objects, strict=True):
             for d in PushDirection:
                 prim = straight_primitive(world, oid, d, obj.step)
-                if prim.length_m >= 0.03:
+                if prim.length_m >= MIN_CASE_PUSH_M:
                     out.append((f"{scene.name}/{oid}/{d.value}", world, oid, prim))
     return out
 

@@ -12,6 +12,10 @@ from pedipush.world import OrientedBox, Staircase
 from pedipush.world.geometry import FloatArray
 
 GROUND_LABEL = "ground"
+#: the ground is a slab this large (m; x, y, thickness) whose top is the ground height
+GROUND_SLAB_M = (100.0, 100.0, 1.0)
+#: straight foot motions are checked at samples this far apart (m)
+SEGMENT_STEP_M = 0.005
 
 
 @dataclass(frozen=True)
@@ -26,8 +30,13 @@ def object_label(object_id: int) -> str:
     return f"object{object_id}"
 
 
+def ground_solid(x: float, y: float, z: float, yaw: float) -> Solid:
+    """The ground as a solid slab whose top is at height ``z`` (centred below (x, y))."""
+    return Solid(GROUND_LABEL, OrientedBox(np.array([x, y, z - GROUND_SLAB_M[2] / 2]), np.array(GROUND_SLAB_M), yaw))
+
+
 def staircase_solids(
-    stairs: Staircase, ground_z: float | None = None, *, wall_height_m: float = 0.9, wall_thickness_m: float = 0.05
+    stairs: Staircase, ground_z: float | None = None, *, wall_height_m: float, wall_thickness_m: float
 ) -> list[Solid]:
     """Ground, one solid block per step (ground up to its tread, closed risers) and walls.
 
@@ -35,14 +44,7 @@ def staircase_solids(
     landing when its depth is known.
     """
     z0 = float(stairs.origin[2]) if ground_z is None else float(ground_z)
-    out = [
-        Solid(
-            GROUND_LABEL,
-            OrientedBox(
-                np.array([stairs.origin[0], stairs.origin[1], z0 - 0.5]), np.array([100.0, 100.0, 1.0]), stairs.yaw
-            ),
-        )
-    ]
+    out = [ground_solid(float(stairs.origin[0]), float(stairs.origin[1]), z0, stairs.yaw)]
     n = stairs.total_steps if stairs.total_steps is not None else stairs.steps_seen
     landing = stairs.top_landing_m if math.isfinite(stairs.top_landing_m) else 0.0
     for i in range(1, n + 1):
@@ -93,18 +95,14 @@ class CollisionChecker:
         foot_radius_m: float,
         ground_z: float | None = None,
         *,
-        wall_height_m: float = 0.9,
-        wall_thickness_m: float = 0.05,
+        wall_height_m: float,
+        wall_thickness_m: float,
     ) -> CollisionChecker:
         solids: list[Solid] = []
         if stairs is not None:
             solids += staircase_solids(stairs, ground_z, wall_height_m=wall_height_m, wall_thickness_m=wall_thickness_m)
         elif ground_z is not None:
-            solids.append(
-                Solid(
-                    GROUND_LABEL, OrientedBox(np.array([0.0, 0.0, ground_z - 0.5]), np.array([100.0, 100.0, 1.0]), 0.0)
-                )
-            )
+            solids.append(ground_solid(0.0, 0.0, ground_z, 0.0))
         solids += [Solid(object_label(i), b) for i, b in sorted(boxes.items())]
         return cls(solids, foot_radius_m)
 
@@ -178,7 +176,9 @@ class CollisionChecker:
     def is_free(self, point: npt.ArrayLike, clearance_m: float = 0.0) -> bool:
         return bool(self.clearance(point)[0] >= clearance_m)
 
-    def segment_free(self, a: npt.ArrayLike, b: npt.ArrayLike, clearance_m: float = 0.0, step_m: float = 0.005) -> bool:
+    def segment_free(
+        self, a: npt.ArrayLike, b: npt.ArrayLike, clearance_m: float = 0.0, step_m: float = SEGMENT_STEP_M
+    ) -> bool:
         """True when the straight foot motion a → b keeps ``clearance_m`` everywhere.
 
         Samples every ``step_m`` and demands ``step_m / 2`` extra clearance at the samples, so
@@ -187,7 +187,7 @@ class CollisionChecker:
         pts = sample_segment(np.asarray(a, float), np.asarray(b, float), step_m)
         return bool((self.clearance(pts) >= clearance_m + step_m / 2).all())
 
-    def path_free(self, path: FloatArray, clearance_m: float = 0.0, step_m: float = 0.005) -> bool:
+    def path_free(self, path: FloatArray, clearance_m: float = 0.0, step_m: float = SEGMENT_STEP_M) -> bool:
         pts = sample_polyline(path, step_m)
         return bool((self.clearance(pts) >= clearance_m + step_m / 2).all())
 

@@ -21,6 +21,29 @@ from pedipush.world import (
     box_iou,
 )
 
+#: a box this far (m) past a tread's lateral extent counts as beyond it (numerical tolerance)
+EDGE_TOL_M = 1e-9
+#: random layouts: uniform ranges of the staircase's rise, run and width (m), its origin (odom, m),
+#: step count and top landing depth (m); each draws up to LAYOUT_TRIES staircases for a usable push
+LAYOUT_RISE_M = (0.15, 0.19)
+LAYOUT_RUN_M = (0.27, 0.33)
+LAYOUT_WIDTH_M = (1.0, 1.3)
+LAYOUT_ORIGIN = (1.2, 0.0, 0.0)
+LAYOUT_STEPS = 4
+LAYOUT_LANDING_M = 0.8
+LAYOUT_TRIES = 200
+#: random layouts: 1 to LAYOUT_MAX_OBJECTS boxes; each box's along (at most the run less
+#: LAYOUT_TREAD_SLACK_M), lateral and height sizes (m), yaw off the stairs (rad), its centre kept
+#: LAYOUT_EDGE_KEEP_M inside the tread's sides and jittered up to LAYOUT_DEPTH_JITTER_M about its middle (m)
+LAYOUT_MAX_OBJECTS = 3
+LAYOUT_ALONG_M = (0.10, 0.26)
+LAYOUT_TREAD_SLACK_M = 0.02
+LAYOUT_LATERAL_M = (0.10, 0.30)
+LAYOUT_HEIGHT_M = (0.10, 0.25)
+LAYOUT_YAW_RAD = 0.12
+LAYOUT_EDGE_KEEP_M = 0.2
+LAYOUT_DEPTH_JITTER_M = 0.02
+
 
 def staircase_from_scene(scene: Scene) -> Staircase:
     s = scene.staircase
@@ -57,7 +80,7 @@ def _blocked(box: OrientedBox, others: list[OrientedBox], stairs: Staircase, ste
         return PrimitiveEnd.COLLISION
     y = stairs.to_stair(box.bottom_corners())[:, 1]
     y_lo, y_hi = stairs.lateral_extent(step)
-    if y.min() < y_lo - 1e-9 or y.max() > y_hi + 1e-9:
+    if y.min() < y_lo - EDGE_TOL_M or y.max() > y_hi + EDGE_TOL_M:
         walled = (y.max() > y_hi and stairs.wall_left) or (y.min() < y_lo and stairs.wall_right)
         return PrimitiveEnd.COLLISION if walled else PrimitiveEnd.EDGE
     return None
@@ -107,32 +130,37 @@ def random_layout(
 
     Objects keep ``gap_m`` between their footprints so a foot fits behind any of them.
     """
-    for _ in range(200):
-        rise, run, width = rng.uniform(0.15, 0.19), rng.uniform(0.27, 0.33), rng.uniform(1.0, 1.3)
+    for _ in range(LAYOUT_TRIES):
+        rise, run, width = rng.uniform(*LAYOUT_RISE_M), rng.uniform(*LAYOUT_RUN_M), rng.uniform(*LAYOUT_WIDTH_M)
         sides = rng.choice(["open", "walled", "wall_left", "wall_right"])
         stairs = Staircase(
             id=1,
-            origin=np.array([1.2, 0.0, 0.0]),
+            origin=np.array(LAYOUT_ORIGIN),
             yaw=0.0,
             rise_m=rise,
             run_m=run,
             width_m=width,
-            steps_seen=4,
-            total_steps=4,
-            top_landing_m=0.8,
+            steps_seen=LAYOUT_STEPS,
+            total_steps=LAYOUT_STEPS,
+            top_landing_m=LAYOUT_LANDING_M,
             wall_left=sides in ("walled", "wall_left"),
             wall_right=sides in ("walled", "wall_right"),
         )
         boxes: dict[int, OrientedBox] = {}
         steps_of: dict[int, int] = {}
-        for _k in range(int(rng.integers(1, 4))):
+        for _k in range(int(rng.integers(1, LAYOUT_MAX_OBJECTS + 1))):
             step = int(rng.choice(steps))
+            along_lo, along_hi = LAYOUT_ALONG_M
             size = np.array(
-                [rng.uniform(0.10, min(0.26, run - 0.02)), rng.uniform(0.10, 0.30), rng.uniform(0.10, 0.25)]
+                [
+                    rng.uniform(along_lo, min(along_hi, run - LAYOUT_TREAD_SLACK_M)),
+                    rng.uniform(*LAYOUT_LATERAL_M),
+                    rng.uniform(*LAYOUT_HEIGHT_M),
+                ]
             )
-            yaw = float(rng.uniform(-0.12, 0.12))
-            y = rng.uniform(-width / 2 + 0.2, width / 2 - 0.2)
-            x = (step - 0.5) * run + rng.uniform(-0.02, 0.02)
+            yaw = float(rng.uniform(-LAYOUT_YAW_RAD, LAYOUT_YAW_RAD))
+            y = rng.uniform(-width / 2 + LAYOUT_EDGE_KEEP_M, width / 2 - LAYOUT_EDGE_KEEP_M)
+            x = (step - 0.5) * run + rng.uniform(-LAYOUT_DEPTH_JITTER_M, LAYOUT_DEPTH_JITTER_M)
             c = stairs.to_odom([[x, y, rise * step + size[2] / 2]])[0]
             b = OrientedBox(c, size, stairs.yaw + yaw)
             y_st = stairs.to_stair(b.bottom_corners())

@@ -26,6 +26,16 @@ STANDING = np.array(robot_description().standing_leg)
 FRONT_LEGS = ("fl", "fr")
 _L1 = float(np.hypot(*THIGH))
 _ALPHA = math.atan2(THIGH[0], -THIGH[1])
+#: reach margin of a point out of the leg's length (rad), lowered further by how far out it is
+OUT_OF_REACH_RAD = -1.0
+#: the reach table's cell (m): the planners search with it and verify with the exact IK
+REACH_CELL_M = 0.01
+#: the reach table's body-frame box (m): x and z ranges and the outward y bound hold the leg's whole
+#: reach (hip ± 0.69 m); inward it ends this far past the max_inward_m allowance
+REACH_TABLE_X_M = (-0.45, 1.0)
+REACH_TABLE_Z_M = (-0.72, 0.30)
+REACH_TABLE_Y_OUT_M = 0.80
+REACH_TABLE_Y_IN_PAD_M = 0.01
 
 
 class PlanningError(Exception):
@@ -144,7 +154,7 @@ def leg_ik(leg: str, feet_body: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
     hy = (hy + np.pi) % (2 * np.pi) - np.pi
     q = np.column_stack([hx, hy, kn])
     margin = np.minimum(q - LIMITS[:, 0], LIMITS[:, 1] - q).min(axis=1)
-    margin = np.where((excess > 0) | (short > 0), -1.0 - excess - short, margin)
+    margin = np.where((excess > 0) | (short > 0), OUT_OF_REACH_RAD - excess - short, margin)
     return q, margin
 
 
@@ -164,13 +174,13 @@ class ReachTable:
     near the boundary: planners search with it and verify paths with the exact IK.
     """
 
-    def __init__(self, leg: str, cfg: PlanningConfig, cell_m: float = 0.01, extra_rad: float = 0.0) -> None:
+    def __init__(self, leg: str, cfg: PlanningConfig, cell_m: float = REACH_CELL_M, extra_rad: float = 0.0) -> None:
         self.leg, self.cell_m = leg, float(cell_m)
-        # the leg's whole reach (hip ± 0.69 m) on its own side, plus the inward allowance
-        y_in, y_out = -cfg.max_inward_m - 0.01, 0.80
+        # the leg's whole reach on its own side, plus the inward allowance
+        y_in, y_out = -cfg.max_inward_m - REACH_TABLE_Y_IN_PAD_M, REACH_TABLE_Y_OUT_M
         y_lo, y_hi = (y_in, y_out) if leg == "fl" else (-y_out, -y_in)
-        self.LO = np.array([-0.45, y_lo, -0.72])
-        self.HI = np.array([1.0, y_hi, 0.30])
+        self.LO = np.array([REACH_TABLE_X_M[0], y_lo, REACH_TABLE_Z_M[0]])
+        self.HI = np.array([REACH_TABLE_X_M[1], y_hi, REACH_TABLE_Z_M[1]])
         n = np.ceil((self.HI - self.LO) / cell_m).astype(int) + 1
         axes = [self.LO[a] + np.arange(n[a]) * cell_m for a in range(3)]
         g = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
@@ -200,12 +210,12 @@ def reach_margin_point(leg: str, body: BodyPose, p: tuple[float, float, float], 
     lat = sd * HIP_TO_HY_Y
     rho2 = y * y + z * z
     if rho2 <= lat * lat:
-        return -1.0
+        return OUT_OF_REACH_RAD
     fz = -math.sqrt(rho2 - lat * lat)
     hx = (math.atan2(z, y) - math.atan2(fz, lat) + math.pi) % (2 * math.pi) - math.pi
     cos_k = (x * x + fz * fz - _L1**2 - SHANK**2) / (2 * _L1 * SHANK)
     if abs(cos_k) > 1.0:
-        return -1.0 - (abs(cos_k) - 1.0)
+        return OUT_OF_REACH_RAD - (abs(cos_k) - 1.0)
     kn = -math.acos(cos_k) - _ALPHA
     vx, vz = THIGH[0] - SHANK * math.sin(kn), THIGH[1] - SHANK * math.cos(kn)
     hy = (math.atan2(vz, vx) - math.atan2(fz, x) + math.pi) % (2 * math.pi) - math.pi
@@ -221,7 +231,7 @@ _TABLES: dict[tuple[str, float, float, float], ReachTable] = {}
 
 def reach_table(leg: str, cfg: PlanningConfig) -> ReachTable:
     """The process-wide cached ReachTable for a leg and the config's reach limits (~1 s to build)."""
-    key = (leg, cfg.min_reach_margin_rad, cfg.max_inward_m, 0.01)
+    key = (leg, cfg.min_reach_margin_rad, cfg.max_inward_m, REACH_CELL_M)
     if key not in _TABLES:
         _TABLES[key] = ReachTable(leg, cfg)
     return _TABLES[key]
