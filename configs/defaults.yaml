@@ -227,6 +227,9 @@ perception:  # Stair detection, clutter segmentation and movable-primitive param
   # nearer points are ignored (m): below the stereo camera's working range, mostly the robot itself
   min_range_m: 0.25
   stair_voxel_m: 0.025  # downsampling for the stair fit
+  # once a staircase estimate stands, it is fitted on every this-many-th frame (the fused estimate labels the
+  # frames in between; the fit is a third of a frame's cost)
+  stair_detect_every: 2
   normal_radius_m: 0.07  # normal estimation radius (m): about three stair voxels, below the smallest rise
   # stair prior (published detector limits)
   rise_range_m: [0.11, 0.3]  # riser heights the stair prior allows (min, max; m)
@@ -282,6 +285,20 @@ executor:
   stand_timeout_s: 5.0  # four-leg stance after a task: waited for at most this long (s)
   push_max_lead_m: 0.04  # the push target leads the measured foot by at most this
   push_hold_lead_m: 0.008  # … and by this once the foot stands still in contact (stall watch)
+  # force-aware pushing (planning/push_force.py): a foot held still in contact ramps its lead from the hold
+  # lead, raising the push force, up to the tripod's limit; only a stall at that limit marks the object static
+  push_ramp_m_s: 0.02  # the lead grows this fast while the foot stands still in contact
+  push_ramp_max_lead_m: 0.08  # and at most to this
+  # the most the leg pushes (N). Measured on the sim's tripod (nominal and randomised plant, known forces at
+  # the foot): 40 N held in every direction, 60 N tipped it past the 8° abort in one. Heavier pushes (a 9 kg
+  # crate at μ 0.6 needs 53 N) are stalls, never falls.
+  push_max_force_n: 45.0
+  # the stance feet's centre of pressure stays this far inside the support triangle (m)
+  push_stability_margin_m: 0.03
+  push_stance_friction: 0.5  # the stance feet's friction assumed for the slip limit
+  # body tilt change from the push's start (deg) or tilt rate (deg/s) that backs the force off
+  push_tilt_margin_deg: 4.0
+  push_tilt_rate_deg_s: 15.0
   approach_line_m: 0.65  # stance changes move sideways this far in front of the first riser
   step_back_m: 0.45  # fallback re-observation: back off this far along the stairs
   climb: true  # climb the cleared stairs after the last task

@@ -8,9 +8,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from hal.robot_description import robot_description
 from hal.types import WalkState, WalkStatus
 from pedipush.planning.executor_motion import (
-    StallWatch,
     WalkRoute,
     approach_route,
     fallback_retreat,
@@ -27,6 +27,7 @@ from pedipush.planning.executor_ports import (
     TrackerPort,
 )
 from pedipush.planning.executor_types import Phase, TaskOutcome, TaskRecord, Transition
+from pedipush.planning.push_force import G, PushGovernor, tripod_push_limit_n
 from pedipush.planning.settings_executor import ExecutorSettings
 from pedipush.planning.task_plan import PushTask, TaskPlan, climb_corridor
 from pedipush.world.geometry import SE2, FloatArray, OrientedBox
@@ -86,7 +87,16 @@ class TaskPlanExecutor:
         self._seg: SegmentPlan | None = None
         self._phase_t0 = 0.0
         self._now = 0.0
-        self._stall = StallWatch(settings.stall_eps_m)
+        self._stall = PushGovernor(
+            settings.stall_eps_m,
+            settings.push_max_lead_m,
+            settings.push_hold_lead_m,
+            settings.push_ramp_m_s,
+            settings.push_ramp_max_lead_m,
+            settings.push_tilt_margin_deg,
+            settings.push_tilt_rate_deg_s,
+        )
+        self._weight_n = robot_description().total_mass_kg * G
         self._visual_count0 = 0
         self._predicted_center: np.ndarray | None = None
         self._reobserved = False
@@ -330,7 +340,7 @@ class TaskPlanExecutor:
             self._rec.pushes += 1
             self._box_at_push = self.world.get(self._rec.task.object_id).box
             self.tracker.begin_push(self._rec.task.object_id, self._prim)
-            self._stall.reset()
+            self._stall.reset(self.feedback.tilt_deg)
             self._go(Phase.PUSH, f"at the primitive start; push attempt {self._rec.pushes}")
 
     def _on_push(self) -> None:
@@ -340,30 +350,32 @@ class TaskPlanExecutor:
         push = self._seg.push
         target = push.at(self._elapsed)
         if fb.foot_position is not None:
-            target = self._stall.bounded_target(
-                self._now, target, fb.foot_position, self.settings.push_max_lead_m, self.settings.push_hold_lead_m
-            )
+            target = self._stall.target(target, fb.foot_position)
         self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, target)
         if fb.in_contact and fb.foot_position is not None:
             self.tracker.contact(oid, fb.foot_position)
-            if self._stall.update(self._now, fb.foot_position) >= self.settings.stall_window_s:
+            force, limit = self._push_force(fb)
+            self._stall.update(self._now, fb.foot_position, force, limit, fb.tilt_deg)
+            if self._stall.stalled_for(self._now) >= self.settings.stall_window_s:
                 moved = self._moved_in_task_m()
+                at = f"at {self._stall.why_saturated}"
                 if moved >= self.settings.partial_push_thresh_m:
                     # it gave way in this task, then stopped (against a wall, another object, at
                     # the foot's reach): not immovable; the visual update and evaluation decide
                     self._push_open = True
                     self._go(
-                        Phase.RETREAT, f"push stalled after moving the object {moved:.2f} m: blocked, not immovable"
+                        Phase.RETREAT,
+                        f"push stalled {at} after moving the object {moved:.2f} m: blocked, not immovable",
                     )
                     return
                 self.tracker.end_push(oid)
-                self.tracker.mark_static(oid, f"push stalled in contact for {self.settings.stall_window_s:.1f} s")
+                self.tracker.mark_static(oid, f"push stalled in contact for {self.settings.stall_window_s:.1f} s {at}")
                 self._rec.outcome = TaskOutcome.MARKED_STATIC
-                self._rec.reason = "push stalled in contact"
+                self._rec.reason = f"push stalled in contact {at}"
                 self._go(Phase.RETREAT, "stall: object marked static, aborting the push")
                 return
         else:
-            self._stall.reset()
+            self._stall.lose_contact()
         if self._elapsed < push.duration_s:
             return
         reached = fb.foot_position is None or (
@@ -371,12 +383,34 @@ class TaskPlanExecutor:
         )
         # a foot held back in contact keeps pushing until it reaches the end or the stall window ends
         holding = fb.in_contact and self._stall.watching and not reached
-        if holding and self._elapsed < push.duration_s + self.settings.stall_window_s + PUSH_HOLD_GRACE_S:
+        hold_s = self._stall.ramp_time_s + self.settings.stall_window_s + PUSH_HOLD_GRACE_S
+        if holding and self._elapsed < push.duration_s + hold_s:
             return
         # the push stays open in the tracker until the foot is back: while the leg retreats it still
         # hides the object, and partial views would corrupt the visual update (it is taken after)
         self._push_open = True
-        self._go(Phase.RETREAT, "push path complete" if reached or not holding else "push held without progress")
+        why = "push path complete" if reached or not holding else "push held without progress"
+        self._go(Phase.RETREAT, f"{why} (peak push force {self._stall.peak_force_n:.0f} N)")
+
+    def _push_force(self, fb: ControlFeedback) -> tuple[float, float]:
+        """(estimated push force along the primitive, the tripod's limit now) in N."""
+        assert self._prim is not None
+        d = np.asarray(self._prim.direction_vec, dtype=np.float64)
+        force = 0.0 if fb.foot_force is None else float(np.asarray(fb.foot_force)[:2] @ d[:2])
+        s = self.settings
+        if fb.stance_feet is None or fb.com is None or fb.foot_position is None:
+            return force, s.push_max_force_n
+        limit = tripod_push_limit_n(
+            fb.com,
+            fb.stance_feet,
+            fb.foot_position,
+            d,
+            self._weight_n,
+            s.push_stability_margin_m,
+            s.push_stance_friction,
+            s.push_max_force_n,
+        )
+        return force, limit
 
     def _on_retreat(self) -> None:
         assert self._seg is not None and self._prim is not None

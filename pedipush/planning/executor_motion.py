@@ -1,4 +1,4 @@
-"""The executor's motion helpers: walk routes, stance-change routes, re-observation and retreat paths, stall watch."""
+"""The executor's motion helpers: walk routes, stance-change routes, re-observation and retreat paths."""
 
 from __future__ import annotations
 
@@ -22,8 +22,6 @@ FALLBACK_BACKOFF_M = 0.06
 FALLBACK_LIFT_M = 0.08
 FALLBACK_SPEED_M_S = 0.15
 FALLBACK_MIN_SEGMENT_S = 0.2
-#: the foot still in contact for this long (s) makes the push target lead by only the hold lead
-STILL_BEFORE_HOLD_S = 0.2
 
 
 class WalkRoute:
@@ -95,40 +93,3 @@ def fallback_retreat(foot: FloatArray, rest: FloatArray, push_dir: FloatArray) -
     seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     times = np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / FALLBACK_SPEED_M_S, FALLBACK_MIN_SEGMENT_S))])
     return FootTrajectory(times, pts)
-
-
-class StallWatch:
-    """Contact monitoring for the stall test: how long the foot has stayed within ``eps_m`` of
-    where it was when it last moved (reset when contact is lost or a push starts)."""
-
-    def __init__(self, eps_m: float) -> None:
-        self.eps_m = eps_m
-        self._anchor: tuple[float, FloatArray] | None = None
-
-    @property
-    def watching(self) -> bool:
-        return self._anchor is not None
-
-    def reset(self) -> None:
-        self._anchor = None
-
-    def still_for(self, now_s: float) -> float:
-        return 0.0 if self._anchor is None else now_s - self._anchor[0]
-
-    def update(self, now_s: float, foot: FloatArray) -> float:
-        """Feed the foot position (in contact); returns how long it has been still."""
-        if self._anchor is None or float(np.linalg.norm(foot - self._anchor[1])) > self.eps_m:
-            self._anchor = (now_s, np.array(foot))
-            return 0.0
-        return now_s - self._anchor[0]
-
-    def bounded_target(
-        self, now_s: float, target: FloatArray, foot: FloatArray, max_lead_m: float, hold_lead_m: float
-    ) -> FloatArray:
-        """The push target, led by at most ``max_lead_m`` ahead of the measured foot, and by only
-        ``hold_lead_m`` once the foot has stood still in contact for a moment: against an immovable
-        object the push force stays small (contact held) while the stall window runs."""
-        lead_max = hold_lead_m if self.still_for(now_s) > STILL_BEFORE_HOLD_S else max_lead_m
-        lead = target - foot
-        n = float(np.linalg.norm(lead))
-        return np.asarray(foot + lead * (lead_max / n)) if n > lead_max else target

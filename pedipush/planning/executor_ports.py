@@ -39,6 +39,12 @@ class ControlFeedback:
     stamp_s: float = 0.0
     in_contact: bool = False  # residual contact estimator on the pushing leg
     foot_position: FloatArray | None = None  # odom, the manipulating foot (or None)
+    #: odom (N): the force the manipulating foot applies to what it touches (joint-torque
+    #: estimate, f = −J⁻ᵀ τ_ext), while in contact
+    foot_force: FloatArray | None = None
+    stance_feet: FloatArray | None = None  # (3, 3) odom, the stance feet in a tripod
+    com: FloatArray | None = None  # odom, the whole-body centre of mass (nominal model)
+    tilt_deg: float = 0.0  # body tilt from the robot's attitude estimate
     tripod_ready: bool = False  # body shifted, foot lifted: targets are being tracked
     standing: bool = True  # four feet down and loaded
     fell: bool = False

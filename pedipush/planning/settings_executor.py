@@ -26,6 +26,21 @@ class ExecutorSettings(BaseModel):
     stand_timeout_s: Pos = 5.0  # four-leg stance after a task: waited for at most this long (s)
     push_max_lead_m: Pos = 0.04  # the push target leads the measured foot by at most this
     push_hold_lead_m: Pos = 0.008  # … and by this once the foot stands still in contact (stall watch)
+    # force-aware pushing (planning/push_force.py): a foot held still in contact ramps its lead
+    # from the hold lead, raising the push force, up to the tripod's limit; only a stall at that
+    # limit marks the object static
+    push_ramp_m_s: Pos = 0.02  # the lead grows this fast while the foot stands still in contact
+    push_ramp_max_lead_m: Pos = 0.08  # and at most to this
+    #: the most the leg pushes (N). Measured on the sim's tripod (nominal and randomised plant,
+    #: known forces at the foot): 40 N held in every direction, 60 N tipped it past the 8° abort
+    #: in one. Heavier pushes (a 9 kg crate at μ 0.6 needs 53 N) are stalls, never falls.
+    push_max_force_n: Pos = 45.0
+    #: the stance feet's centre of pressure stays this far inside the support triangle (m)
+    push_stability_margin_m: Annotated[float, Field(ge=0)] = 0.03
+    push_stance_friction: Pos = 0.5  # the stance feet's friction assumed for the slip limit
+    #: body tilt change from the push's start (deg) or tilt rate (deg/s) that backs the force off
+    push_tilt_margin_deg: Pos = 4.0
+    push_tilt_rate_deg_s: Pos = 15.0
     approach_line_m: Pos = 0.65  # stance changes move sideways this far in front of the first riser
     step_back_m: Pos = 0.45  # fallback re-observation: back off this far along the stairs
     climb: bool = True  # climb the cleared stairs after the last task

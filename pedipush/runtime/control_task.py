@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -16,7 +17,7 @@ from pedipush.control.pedipulator import Pedipulator
 from pedipush.control.rigid_body import RigidBodyModel
 from pedipush.planning.executor_ports import ControlFeedback, ControlMode, ControlRequest
 from pedipush.runtime.scheduler import Mailbox
-from pedipush.world.geometry import SE2
+from pedipush.world.geometry import SE2, FloatArray
 
 log = logging.getLogger(__name__)
 
@@ -25,6 +26,19 @@ FALL_TILT_DEG = 40.0
 #: policies without phases (learned) are taken as ready / standing after these times
 READY_AFTER_S = 1.5
 STANDING_AFTER_S = 1.0
+#: singular values below this share of the largest are ignored when the foot force is solved
+#: from the leg's joint torques (a stretched leg cannot sense force along itself)
+FORCE_RCOND = 0.05
+
+
+@dataclass(frozen=True)
+class TripodEstimate:
+    """What the robot knows of itself in a tripod stance (odom, nominal model)."""
+
+    foot: FloatArray  # the manipulating foot
+    stance_feet: FloatArray  # (3, 3) the three stance feet
+    com: FloatArray  # whole-body centre of mass
+    force: FloatArray | None  # the force the foot applies (N), only while in contact
 
 
 class ControlTask:
@@ -67,6 +81,7 @@ class ControlTask:
         self._tick = 0
         self._req = ControlRequest()
         self._contact = False
+        self._tau_ext = np.zeros(3)  # the estimator's external torque on the lifted leg's joints
         self._estimated_s = -np.inf  # stamp of the last state fed to the estimator
         self.repeated_states = 0  # ticks that found no new state sample (estimator not fed)
         self.falls = 0  # times the body tilt went past FALL_TILT_DEG
@@ -101,7 +116,7 @@ class ControlTask:
         if req.mode is ControlMode.WALK:
             if policy_tick:
                 self._walk(req)
-                self._publish(state, now_s, in_contact=False, foot=None, ready=False, standing=True)
+                self._publish(state, now_s, in_contact=False, tripod=None, ready=False, standing=True)
             return
         if not self.in_joint_control:
             self.robot.enter_joint_control()
@@ -115,7 +130,9 @@ class ControlTask:
         lifted = getattr(self.policy, "swing_leg", leg) if leg is not None else None
         self.estimator.set_leg(lifted)
         if state.stamp_s > self._estimated_s:  # a stream sample may be read twice (robot jitter)
-            self._contact = self.estimator.update(state).in_contact and lifted is not None
+            est = self.estimator.update(state)
+            self._contact = est.in_contact and lifted is not None
+            self._tau_ext = est.residual_nm
             self._estimated_s = state.stamp_s
         else:
             self.repeated_states += 1
@@ -133,10 +150,7 @@ class ControlTask:
             self.in_joint_control = False
             return
         self.commands_sent += 1
-        foot = None
-        if leg is not None:
-            fb = self.rigid.foot_positions_body(state.joints.position)[("fl", "fr").index(leg)]
-            foot = state.body.rotation() @ fb + state.body.position
+        tripod = self._tripod_estimate(state, leg) if leg is not None else None
         phase = getattr(getattr(self.policy, "phase", None), "value", None)
         held = now_s - self._mode_t0
         ready = phase == "swing" if phase is not None else held >= READY_AFTER_S
@@ -145,10 +159,24 @@ class ControlTask:
             state,
             now_s,
             self._contact,
-            foot,
+            tripod,
             ready and req.mode is ControlMode.TRIPOD,
             standing and req.mode is ControlMode.STAND,
         )
+
+    def _tripod_estimate(self, state: RobotState, leg: str) -> TripodEstimate:
+        """The manipulating foot, the stance feet and the CoM from the measured joints and the
+        robot's own body pose on the nominal model, and the foot's push force f = −J⁻ᵀ τ_ext
+        (τ_ext = Jᵀ f_ext: the estimator's external torque on the leg) while in contact."""
+        li = ("fl", "fr").index(leg)
+        q = self.rigid.config(state.body.position, state.body.quaternion, state.joints.position)
+        feet = self.rigid.foot_positions(q)
+        force = None
+        if self._contact:
+            jac = self.rigid.foot_jacobians(q)[li][:, 6 + 3 * li : 9 + 3 * li]
+            f_ext, *_ = np.linalg.lstsq(jac.T, self._tau_ext, rcond=FORCE_RCOND)
+            force = -f_ext
+        return TripodEstimate(feet[li], np.delete(feet, li, axis=0), self.rigid.com(q), force)
 
     def _walk(self, req: ControlRequest) -> None:
         if req.walk_id != self._walk_id and req.walk_goal is not None:
@@ -166,11 +194,12 @@ class ControlTask:
         state: RobotState,
         now_s: float,
         in_contact: bool,
-        foot: np.ndarray | None,
+        tripod: TripodEstimate | None,
         ready: bool,
         standing: bool,
     ) -> None:
-        fell = tilt_deg(state.body.quaternion) > FALL_TILT_DEG
+        tilt = tilt_deg(state.body.quaternion)
+        fell = tilt > FALL_TILT_DEG
         if fell and not self._fallen:
             self.falls += 1
         self._fallen = fell
@@ -179,7 +208,11 @@ class ControlTask:
             ControlFeedback(
                 stamp_s=now_s,
                 in_contact=in_contact,
-                foot_position=foot,
+                foot_position=None if tripod is None else tripod.foot,
+                foot_force=None if tripod is None else tripod.force,
+                stance_feet=None if tripod is None else tripod.stance_feet,
+                com=None if tripod is None else tripod.com,
+                tilt_deg=tilt,
                 tripod_ready=ready,
                 standing=standing,
                 fell=fell,

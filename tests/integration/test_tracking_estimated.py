@@ -11,7 +11,7 @@ What the tracker is fed is what the robot estimates, nothing from the sim's trut
   ``ResidualContactEstimator.update(state).in_contact`` (``pedipush/control/contact.py``, the
   residual of the measured joint torques against the nominal pinocchio model), and the foot
   position is forward kinematics of the *measured* joints on the nominal model
-  (``RigidBodyModel.foot_positions_body``, ``pedipush/control/rigid_body.py``, built from
+  (``ControlTask._tripod_estimate``: ``RigidBodyModel.foot_positions``, ``pedipush/control/rigid_body.py``, built from
   ``hal/robot_description.py``) placed with the body pose of ``RobotState.body`` — the robot's own
   odometry and IMU estimate (``sim_backend/robot.py`` ``SimRobot._estimated_body``: drift, bias,
   noise). Both go out as ``ControlFeedback``.
@@ -214,9 +214,10 @@ def test_tracker_inputs_are_robot_side_estimates() -> None:
     """The two lines the docstring names: contact = the estimator's flag, foot = nominal-model FK of
     the measured joints placed with the robot's estimated body pose; the executor forwards them."""
     tick = _calls_in(ROOT / "pedipush/runtime/control_task.py", "tick")
-    assert "self.estimator.update(state).in_contact" in tick
-    assert "self.rigid.foot_positions_body(state.joints.position)" in tick
-    assert "state.body.rotation() @ fb + state.body.position" in tick
+    assert "est = self.estimator.update(state)" in tick and "est.in_contact" in tick
+    tripod = _calls_in(ROOT / "pedipush/runtime/control_task.py", "_tripod_estimate")
+    assert "self.rigid.config(state.body.position, state.body.quaternion, state.joints.position)" in tripod
+    assert "feet = self.rigid.foot_positions(q)" in tripod
     push = _calls_in(ROOT / "pedipush/planning/executor.py", "_on_push")
     assert "if fb.in_contact and fb.foot_position is not None:" in push
     assert "self.tracker.contact(oid, fb.foot_position)" in push

@@ -270,7 +270,7 @@ def test_stall_after_the_object_gave_way_is_a_blocked_push_not_a_static_object()
     prim = w.get(oid).primitive(task.direction)
     assert prim is not None
     ex, _ = make(w, tr, Planner(), stall_window_s=1.0)
-    run(ex, tr, foot_moves=False, foot_stops_at_m=prim.length_m - 0.01)
+    run(ex, tr, foot_moves=False, foot_stops_at_m=prim.length_m - 0.03)
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.CLEARED, rec.reason
     assert w.get(oid).movability is not Movability.STATIC

@@ -1,0 +1,175 @@
+"""Force-aware pushing: the largest push force the tripod holds, and the push command that ramps
+the force up to it before an object is called immovable.
+
+The push is an impedance command: the foot target leads the measured foot, and the lead sets the
+force the leg's joint servos apply. A foot that stops in contact (the object resists) gets a lead
+that grows slowly, from a gentle hold, while the force estimated from the leg's joint torques
+stays below the tripod's limit and the body stays level; at the limit (or on a tilt) the lead
+backs off and holds. Only a foot that stays still *at that force* for the stall window marks the
+object static — an object that resists beyond the margin is a stall, never a fall.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pedipush.world.geometry import FloatArray
+
+G = 9.81
+#: the push reaction is taken to act at least this high above the stance feet (m): a foot at or
+#: below their height still loads the support triangle's rear edge a little
+MIN_LEVER_M = 0.05
+#: the foot counts as standing still in contact after this long within the stall radius (s)
+STILL_BEFORE_RAMP_S = 0.2
+#: at the force limit the lead shrinks this many times faster than it ramps up (at least)
+BACKOFF_RATE = 2.0
+#: on a tilt the lead is cut to this share of itself at every update (the body tips in tenths
+#: of a second: 60 N tilted a tripod past 8° within 0.4 s, measured)
+TILT_BACKOFF_SHARE = 0.7
+
+
+def ray_exit_distance(origin: FloatArray, direction: FloatArray, polygon: FloatArray) -> float | None:
+    """Distance from ``origin`` (2,) along the unit ``direction`` (2,) to the boundary of the convex
+    ``polygon`` (K, 2; any vertex order); None when the origin is outside the polygon."""
+    k = len(polygon)
+    centroid = polygon.mean(axis=0)
+    order = np.argsort(np.arctan2(polygon[:, 1] - centroid[1], polygon[:, 0] - centroid[0]))
+    poly = polygon[order]
+    best = math.inf
+    for i in range(k):
+        a, b = poly[i], poly[(i + 1) % k]
+        edge = b - a
+        normal = np.array([edge[1], -edge[0]])  # outward for a counter-clockwise polygon
+        inside = float(normal @ (origin - a))
+        if inside > 0:
+            return None
+        rate = float(normal @ direction)
+        if rate > 0:
+            best = min(best, -inside / rate)
+    return best if math.isfinite(best) else None
+
+
+def tripod_push_limit_n(
+    com: FloatArray,
+    stance_feet: FloatArray,
+    foot: FloatArray,
+    direction: FloatArray,
+    weight_n: float,
+    margin_m: float,
+    stance_friction: float,
+    cap_n: float,
+) -> float:
+    """The largest horizontal push along ``direction`` a tripod holds statically (N).
+
+    The object pushes back on the foot: a horizontal force F at height h above the stance feet
+    moves the stance feet's centre of pressure back, against the push, by F·h / (m g). It must
+    stay ``margin_m`` inside the support triangle (the stance feet), so F ≤ (s − margin)·m g / h
+    with s the CoM's distance to the triangle's edge behind it; the stance feet must not slide,
+    F ≤ μ m g; and at most ``cap_n`` (what the leg is allowed to push). 0 when the CoM is not
+    over the triangle.
+    """
+    d = np.asarray(direction[:2], dtype=np.float64)
+    d = d / max(float(np.linalg.norm(d)), 1e-9)
+    s = ray_exit_distance(np.asarray(com[:2], dtype=np.float64), -d, np.asarray(stance_feet)[:, :2])
+    if s is None:
+        return 0.0
+    lever = max(float(foot[2] - np.mean(stance_feet[:, 2])), MIN_LEVER_M)
+    tip = max(s - margin_m, 0.0) * weight_n / lever
+    return float(min(cap_n, tip, stance_friction * weight_n))
+
+
+class PushGovernor:
+    """The push command's lead and the stall test of one push (see the module docstring).
+
+    Feed every executor tick of the push with :meth:`update`; :meth:`target` bounds the planned
+    target's lead; :meth:`stalled_for` is how long the foot has stood still in contact *at the
+    force limit* (0 before the ramp has reached it).
+    """
+
+    def __init__(
+        self,
+        eps_m: float,
+        max_lead_m: float,
+        hold_lead_m: float,
+        ramp_m_s: float,
+        ramp_max_lead_m: float,
+        tilt_margin_deg: float,
+        tilt_rate_deg_s: float,
+    ) -> None:
+        self.eps_m, self.max_lead_m, self.hold_lead_m = eps_m, max_lead_m, hold_lead_m
+        self.ramp_m_s, self.ramp_max_lead_m = ramp_m_s, ramp_max_lead_m
+        self.tilt_margin_deg, self.tilt_rate_deg_s = tilt_margin_deg, tilt_rate_deg_s
+        self.reset()
+
+    def reset(self, tilt_deg: float | None = None) -> None:
+        """A new push (``tilt_deg``: the body tilt it starts from)."""
+        self._tilt0 = 0.0 if tilt_deg is None else tilt_deg
+        self._breakaway_lead = self.max_lead_m
+        self._lead = self.max_lead_m
+        self._ramping = False
+        self._anchor: tuple[float, FloatArray] | None = None
+        self._saturated_since: float | None = None
+        self._last: tuple[float, float] | None = None
+        self.peak_force_n = 0.0
+        self.why_saturated = ""
+
+    def lose_contact(self) -> None:
+        self._anchor, self._saturated_since, self._last = None, None, None
+        self._lead, self._ramping = self._breakaway_lead, False
+
+    @property
+    def watching(self) -> bool:
+        return self._anchor is not None
+
+    def still_for(self, now_s: float) -> float:
+        return 0.0 if self._anchor is None else now_s - self._anchor[0]
+
+    def stalled_for(self, now_s: float) -> float:
+        return 0.0 if self._saturated_since is None else now_s - self._saturated_since
+
+    def update(self, now_s: float, foot: FloatArray, force_n: float, limit_n: float, tilt_deg: float) -> None:
+        """One tick in contact: ``force_n`` the estimated push force along the push, ``limit_n``
+        the tripod's limit now, ``tilt_deg`` the body tilt."""
+        dt = 0.0 if self._last is None else now_s - self._last[0]
+        tilt_rate = 0.0 if self._last is None or dt <= 0 else abs(tilt_deg - self._last[1]) / dt
+        self._last = (now_s, tilt_deg)
+        self.peak_force_n = max(self.peak_force_n, force_n)
+        if self._anchor is None or float(np.linalg.norm(foot - self._anchor[1])) > self.eps_m:
+            if self._ramping:  # the object gave way at this lead: keep it while it slides
+                self._breakaway_lead = max(self._breakaway_lead, self._lead)
+                self._lead, self._ramping = self._breakaway_lead, False
+            self._anchor, self._saturated_since = (now_s, np.array(foot)), None
+        still = self.still_for(now_s) >= STILL_BEFORE_RAMP_S
+        tilted = tilt_deg - self._tilt0 > self.tilt_margin_deg or tilt_rate > self.tilt_rate_deg_s
+        if tilted or force_n >= limit_n:  # regulate around the limit: back off, ramp again below it
+            lead = self._lead - BACKOFF_RATE * self.ramp_m_s * dt
+            if tilted:
+                lead = min(lead, TILT_BACKOFF_SHARE * self._lead)
+            if force_n >= limit_n > 0:  # an impedance: the force scales with the lead
+                lead = min(lead, self._lead * limit_n / force_n)
+            self._lead = max(self.hold_lead_m, lead)
+            if still:
+                self._saturate(now_s, "body tilt" if tilted else f"{force_n:.0f} N at the {limit_n:.0f} N limit")
+        elif still and not self._ramping:  # it has just stopped: start gently, then ramp
+            self._lead, self._ramping = min(self._lead, self.hold_lead_m), True
+        elif still and self._lead >= self.ramp_max_lead_m:
+            self._saturate(now_s, f"the largest lead, {self.ramp_max_lead_m * 1e3:.0f} mm ({force_n:.0f} N)")
+        elif still:
+            self._lead = min(self.ramp_max_lead_m, self._lead + self.ramp_m_s * dt)
+
+    def _saturate(self, now_s: float, why: str) -> None:
+        if self._saturated_since is None:
+            self._saturated_since, self.why_saturated = now_s, why
+
+    def target(self, target: FloatArray, foot: FloatArray) -> FloatArray:
+        """The planned push target, led at most by the current lead ahead of the measured foot."""
+        lead = target - foot
+        n = float(np.linalg.norm(lead))
+        return np.asarray(foot + lead * (self._lead / n)) if n > self._lead else target
+
+    @property
+    def ramp_time_s(self) -> float:
+        """Longest time the ramp takes from the hold lead to its largest lead."""
+        return STILL_BEFORE_RAMP_S + max(self.ramp_max_lead_m - self.hold_lead_m, 0.0) / self.ramp_m_s
