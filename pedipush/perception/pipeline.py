@@ -86,9 +86,11 @@ class Perception:
     def __init__(self, cfg: PerceptionConfig | None = None) -> None:
         self.cfg = cfg or PerceptionConfig()
         self.estimator = StaircaseEstimator(self.cfg)
+        self._since_detection = 0  # frames since the staircase was last fitted
 
     def reset(self) -> None:
         self.estimator.reset()
+        self._since_detection = 0
 
     def _empty(self, frame: PointCloudFrame | None, why: str, t0: float) -> PerceptionResult:
         log.warning("perception: %s", why)
@@ -162,15 +164,26 @@ class Perception:
             not_ground[far] = dz[far] > GROUND_BAND_M + kd * np.abs(dcols[2, far])
         else:
             not_ground = np.abs(cols[2] - np.float32(gz)) > GROUND_BAND_M
-        ds = voxel_down(np.take(pts_all, idx[not_ground], axis=0), cfg.stair_voxel_m)
-        nrm = normals(ds, cfg.normal_radius_m, max_nn=STAIR_NORMAL_NN, viewpoint=sensor)
+        # the staircase is fitted every frame until an estimate stands, then every
+        # ``stair_detect_every``-th frame (in between, the fused estimate labels the frame)
+        prior = self.estimator.prior()
+        detect = prior is None or self._since_detection + 1 >= cfg.stair_detect_every
+        meas: StairMeasurement | None = None
+        if detect:
+            ds = voxel_down(np.take(pts_all, idx[not_ground], axis=0), cfg.stair_voxel_m)
+            nrm = normals(ds, cfg.normal_radius_m, max_nn=STAIR_NORMAL_NN, viewpoint=sensor)
         timing["preprocess"] = 1e3 * (time.perf_counter() - t)
         t = time.perf_counter()
-        bottom = bottom_slope(pts_all[idx[::BOTTOM_SLOPE_STRIDE]], pose, stride=1) if pose_ok else None
-        meas = detect_staircase(ds, nrm, pose if pose_ok else None, cfg, self.estimator.prior(), gz, bottom)
-        stair = self.estimator.update(meas) if meas is not None else self.estimator.staircase()
-        if meas is None:
-            warnings.append("no staircase in this frame" + (" (keeping the previous estimate)" if stair else ""))
+        if detect:
+            self._since_detection = 0
+            bottom = bottom_slope(pts_all[idx[::BOTTOM_SLOPE_STRIDE]], pose, stride=1) if pose_ok else None
+            meas = detect_staircase(ds, nrm, pose if pose_ok else None, cfg, prior, gz, bottom)
+            stair = self.estimator.update(meas) if meas is not None else self.estimator.staircase()
+            if meas is None:
+                warnings.append("no staircase in this frame" + (" (keeping the previous estimate)" if stair else ""))
+        else:
+            self._since_detection += 1
+            stair = self.estimator.staircase()
         if gz is None and meas is not None:
             gz = meas.ground_z
         labels = np.full(len(pts_all), PointLabel.INVALID, dtype=np.int8)

@@ -19,6 +19,9 @@ class PerceptionConfig(BaseModel):
     #: nearer points are ignored (m): below the stereo camera's working range, mostly the robot itself
     min_range_m: Annotated[float, Field(ge=0)] = 0.25
     stair_voxel_m: Pos = 0.025  # downsampling for the stair fit
+    #: once a staircase estimate stands, it is fitted on every this-many-th frame (the fused
+    #: estimate labels the frames in between; the fit is a third of a frame's cost)
+    stair_detect_every: Annotated[int, Field(ge=1)] = 2
     normal_radius_m: Pos = 0.07  # normal estimation radius (m): about three stair voxels, below the smallest rise
     # stair prior (published detector limits)
     rise_range_m: tuple[Pos, Pos] = (0.11, 0.30)  # riser heights the stair prior allows (min, max; m)

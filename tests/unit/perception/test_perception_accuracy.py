@@ -9,6 +9,8 @@ import pytest
 from perception_scenes import evaluate, random_scene, render, summary
 
 from pedipush.perception.pipeline import Perception
+from pedipush.perception.settings import PerceptionConfig
+from pedipush.perception.stairs.labels import PointLabel
 from sim_backend.scene_builder import build_scene
 from sim_backend.truth import LABEL_ROBOT, geom_label
 
@@ -160,7 +162,7 @@ def test_fusion_over_an_approach() -> None:
     from pedipush.scene import RobotSpec
 
     scene = random_scene(9)
-    per = Perception()
+    per = Perception(PerceptionConfig(stair_detect_every=1))  # a fit on every frame: fusion itself
     s = scene.staircase
     seen, run_var = [], []
     for x in (-0.6, -0.3, 0.0):
@@ -177,3 +179,12 @@ def test_fusion_over_an_approach() -> None:
     assert per.estimator.frames == 3 and seen == sorted(seen)
     assert run_var[-1] < run_var[0]
     assert abs(st.rise_m - s.rise_m) < 0.01 and abs(st.run_m - s.run_m) < 0.01
+    # by default the fit runs on every 2nd frame once an estimate stands; the frame in between is
+    # labelled with the fused estimate, without a "no staircase" warning
+    per = Perception()
+    results = [
+        per.process(render(scene.model_copy(update={"robot": RobotSpec(start=(x, 0.0, 0.0))}), 0).frame)
+        for x in (-0.6, -0.3, 0.0)
+    ]
+    assert per.estimator.frames == 2 and all(r.staircase is not None and not r.warnings for r in results)
+    assert results[1].measurement is None and (results[1].labels == PointLabel.TREAD).sum() > 1000

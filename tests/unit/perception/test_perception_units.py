@@ -75,7 +75,7 @@ def test_labels_match_the_true_surfaces() -> None:
 
 def test_fusion_keeps_the_estimate_and_counts_steps() -> None:
     st = staircase()
-    per = Perception()
+    per = Perception(PerceptionConfig(stair_detect_every=1))  # a fit on every frame: fusion itself
     errs = []
     for seed in range(4):
         res = per.process(cloud(st, noise_m=0.006, seed=seed))
