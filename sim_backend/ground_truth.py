@@ -43,5 +43,6 @@ class SimGroundTruth:
             yaw = SceneTruth.object_yaw(d, m, o.index)
             box = OrientedBox(pose[:3, 3], np.array(o.dims), yaw)
             expected = "marked_static" if o.kind is ObjectKind.ROCK else "cleared"
-            out.append(TrueObject(o.index, o.kind.value, o.mass_kg, box, o.step, expected))
+            start = np.asarray(o.center0, dtype=np.float64)
+            out.append(TrueObject(o.index, o.kind.value, o.mass_kg, box, o.step, expected, start, float(o.yaw0)))
         return out

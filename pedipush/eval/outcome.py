@@ -13,6 +13,10 @@ from pedipush.world.model import WorldModel
 from pedipush.world.objects import Movability, ObjectStatus
 from pedipush.world.staircase import Staircase
 
+#: an object that moved less than this (m) and turned less than this (rad) was not touched
+UNTOUCHED_M = 0.01
+UNTOUCHED_YAW_RAD = math.radians(2.0)
+
 
 @dataclass(frozen=True)
 class TrueObject:
@@ -24,6 +28,17 @@ class TrueObject:
     box: OrientedBox  # current true pose, bounding box of the shape
     step: int
     expected: str  # "cleared" | "marked_static"
+    start_center: FloatArray | None = None  # world, where the trial started it
+    start_yaw: float | None = None
+
+    def untouched(self) -> bool:
+        """Still where the trial started it (within UNTOUCHED_M and UNTOUCHED_YAW_RAD): nothing
+        pushed or brushed it (a touch that moves an object less than this is not told apart)."""
+        if self.start_center is None or self.start_yaw is None:
+            return False
+        moved = float(np.linalg.norm(self.box.center[:2] - np.asarray(self.start_center)[:2]))
+        turned = abs(math.remainder(self.box.yaw - self.start_yaw, math.pi / 2))  # box symmetry
+        return moved < UNTOUCHED_M and turned < UNTOUCHED_YAW_RAD
 
 
 class GroundTruth(Protocol):

@@ -84,7 +84,12 @@ def trial_objects(result: RunResult, truth: GroundTruth, ids: dict[int, int], to
         row["prediction_errors_m"] = [round(e, 4) for r in recs for e in r.prediction_errors_m]
         row["executor_outcome"] = recs[-1].outcome.value if recs and recs[-1].outcome else None
         row["executor_reason"] = recs[-1].reason if recs else ("not in the task plan" if oid else "never detected")
-        if not recs and row["outcome"] == "not_cleared" and row["expected"] == "cleared":
+        if not recs and result.climbed and row["identity_kept"] and t.untouched():
+            # outside the climb corridor and left alone (shared/SCENES.md): a success when the
+            # world model knows it and the robot climbed past it without touching it
+            row["outcome"] = "left"
+            row["success"] = True
+        elif not recs and row["outcome"] == "not_cleared" and row["expected"] == "cleared":
             row["outcome"] = "skipped"
             row["success"] = False
         out.append(row)
