@@ -44,6 +44,12 @@ FRAGMENT_MARGIN_M = 0.02
 #: extents of an object's merged cloud (ICP-aligned views, voxel-capped): percentiles trimming
 #: less than one frame's (its stray points were averaged down by the voxel cap)
 MERGED_EXTENT_PCT = (0.5, 99.5)
+#: once pushed, an object's views may be this much taller than its views before any push (m):
+#: a rigid object keeps its height, while a view taken against a wall or another object picks up
+#: their points above it (a 0.20 m can pushed against a wall was tracked 0.46 m tall)
+HEIGHT_GROWTH_TOL_M = 0.04
+#: a height-bounded view keeps at least this many points, else it is used as it came
+MIN_BOUNDED_POINTS = 20
 
 
 def _locked(fn: F) -> F:
@@ -72,6 +78,8 @@ class _Track:
     visual_updates: int = 0
     reported: bool = False  # lost / off_staircase already reported
     reobserve: ReobservationRequest | None = None
+    height_m: float | None = None  # tallest view before any push (what confident views showed)
+    pushed: bool = False
 
 
 @dataclass(frozen=True)
@@ -265,6 +273,7 @@ class Tracker:
         if t.push is not None:  # the foot is on it: proprioception is authoritative until it ends
             rep.matched.append((obj.id, "during_push"))
             return
+        det = self._height_bounded(obj, t, det)
         seed = target.center - obj.box.center
         merge = merge_cloud(obj.cloud, det.points, seed, self.cfg)
         if merge.accepted:
@@ -319,6 +328,30 @@ class Tracker:
         t.visual_updates += 1
         rep.matched.append((obj.id, how))
 
+    def _height_bounded(self, obj: TrackedObject, t: _Track, det: Detection) -> Detection:
+        """Before any push, a view sets how tall the object is; after one, a view taller than that
+        (by HEIGHT_GROWTH_TOL_M) is cut to it: its points above are foreign structure (a wall,
+        an object behind) that joined the cluster, and kept in the model they would stay for good."""
+        h = float(det.box.size[2])
+        if not t.pushed:
+            t.height_m = max(t.height_m or 0.0, h)
+            return det
+        if t.height_m is None or h <= t.height_m + HEIGHT_GROWTH_TOL_M:
+            return det
+        keep = det.points[:, 2] <= det.box.bottom_z + t.height_m + HEIGHT_GROWTH_TOL_M
+        if int(keep.sum()) < MIN_BOUNDED_POINTS:
+            return det
+        pts = det.points[keep]
+        box, _, _ = stair_aligned_box(pts, self._stairs(), self.world.ground_z, yaw=det.box.yaw)
+        log.info(
+            "object %d: view %.2f m tall cut to its %.2f m (%d foreign points above it shed)",
+            obj.id,
+            h,
+            t.height_m,
+            len(keep) - len(pts),
+        )
+        return replace(det, box=box, points=pts)
+
     def _new_object(self, det: Detection, stamp_s: float, rep: _Report) -> None:
         for oid, t in self._tracks.items():
             if t.push is not None and oid in self.world:
@@ -350,7 +383,7 @@ class Tracker:
         )
         if det.primitives and not det.static:
             obj = self.world.set_primitives(obj.id, det.primitives)
-        self._track(obj)
+        self._track(obj).height_m = float(det.box.size[2])
         rep.created.append(obj.id)
 
     def _missed(
@@ -415,6 +448,7 @@ class Tracker:
         if obj.movability is Movability.STATIC:
             raise ValueError(f"object {object_id} is static ({obj.movability_reason}); no push")
         t = self._track(obj)
+        t.pushed = True
         t.push = self.predictor.begin(obj.predicted_box or obj.box, primitive)
         t.pending, t.reobserve, t.missed = None, None, 0
         self.world.update_object(

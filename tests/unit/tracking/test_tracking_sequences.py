@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tracking_scenes import CAMERA, box_at, detect, foot_at, primitive, sensor_pose, world
+from tracking_scenes import CAMERA, STAIRS, box_at, detect, foot_at, primitive, sensor_pose, world
 
+from pedipush.perception.boxes import stair_aligned_box
+from pedipush.tracking.detection import Detection
 from pedipush.tracking.settings import TrackingConfig
 from pedipush.tracking.tracker import Tracker
 from pedipush.world import ObjectStatus, PrimitiveEnd, PushDirection
@@ -170,3 +172,34 @@ def test_box_does_not_inflate_over_many_merges() -> None:
     assert len(w.objects()) == 1
     assert np.abs(got.size - home.size).max() < 0.02
     assert np.linalg.norm(got.center - home.center) < 0.02
+
+
+def test_a_pushed_object_does_not_grow_with_a_wall_behind_it() -> None:
+    """Pushed against a wall, the view's cluster takes wall points above the object: the view is
+    cut to the height seen before the push, so the model neither grows nor rises."""
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    pose = sensor_pose()
+    b0 = box_at(0.0)
+    tr.update([detect(b0, pose, seed=1)], 0.0, pose)
+    (obj,) = w.objects()
+    h0 = float(obj.box.size[2])
+    prim = primitive(b0, PushDirection.LEFT, 0.2)
+    tr.begin_push(obj.id, prim)
+    for d in np.linspace(0.02, 0.2, 10):
+        tr.contact(obj.id, foot_at(prim, float(d)))
+    tr.end_push(obj.id)
+    moved = b0.translated(prim.direction_vec * 0.2)
+    view = detect(moved, pose, seed=2)
+    # a wall face just beyond the object, 0.4 m of it above the object's top, joins the cluster
+    rng = np.random.default_rng(3)
+    beyond = moved.center + prim.direction_vec * (moved.size[1] / 2 + 0.01)
+    along = np.cross(np.array([0.0, 0.0, 1.0]), prim.direction_vec)
+    wall = beyond + rng.uniform(-0.15, 0.15, (600, 1)) * along
+    wall[:, 2] = rng.uniform(moved.bottom_z, moved.bottom_z + h0 + 0.4, 600)
+    pts = np.vstack([view.points, wall])
+    grown = Detection(stair_aligned_box(pts, STAIRS)[0], pts)
+    assert grown.box.size[2] > h0 + 0.3  # the cluster as perception would hand it over
+    tr.update([grown], 1.0, pose)
+    box = w.get(obj.id).box
+    assert box.size[2] < h0 + 0.05 and abs(box.center[2] - b0.center[2]) < 0.03
