@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -54,7 +53,6 @@ class PerceptionTask:
         rates: RateKeeper,
         recorder: Any = None,
         worker: PerceptionWorker | None = None,
-        needed: Callable[[], bool] | None = None,
     ) -> None:
         if perception is None and worker is None:
             raise ValueError("perception task needs a Perception or a PerceptionWorker")
@@ -62,9 +60,6 @@ class PerceptionTask:
         self.world, self.tracker, self.builder, self.rigid = world, tracker, builder, rigid
         self.latest_state, self.rate_hz, self.recorder = latest_state, rate_hz, recorder
         self.rates = rates
-        #: whether anything uses perception now (None: always); while not, no frame is read, and
-        #: a camera that renders on request (the sim's) goes idle
-        self.needed = needed
         self.frames_with_stairs = 0
         self.errors = 0  # frames dropped because perception failed on them
         self.failure = ""  # set when the worker is gone: the run must end
@@ -73,7 +68,7 @@ class PerceptionTask:
         self._inflight: PointCloudFrame | None = None
 
     def tick(self, now_s: float) -> None:
-        if self.failure or self.camera is None or (self.needed is not None and not self.needed()):
+        if self.failure or self.camera is None:
             return
         if self.worker is not None:
             self._tick_worker(now_s)

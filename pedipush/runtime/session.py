@@ -165,8 +165,6 @@ class PushSession:
             self.rates,
             recorder=self.recorder,
             worker=self.worker,
-            # the climb is the robot's own stair locomotion: nothing uses perception after the plan
-            needed=lambda: self.executor.phase is not Phase.CLIMB,
         )
         self._n_transitions = 0
         self._initial: dict[int, OrientedBox] = {}

@@ -12,7 +12,6 @@ from typer.testing import CliRunner
 from cli.main import app
 from hal.fake import open_fake_backend
 from pedipush.config import load_config
-from pedipush.planning.executor_types import Phase
 from pedipush.runtime.session import PushSession, RunOptions
 from pedipush.scene import CameraSpec
 
@@ -36,21 +35,10 @@ def test_empty_staircase_plans_no_push_and_climbs(tmp_path: Path) -> None:
         CameraSpec(),
         RunOptions(out_dir=tmp_path, timeout_s=60, rerun=False),
     )
-    phases_read = []
-    read = backend.camera.read_latest
-
-    def reading(max_age_s: float):
-        phases_read.append(session.executor.phase)
-        return read(max_age_s)
-
-    backend.camera.read_latest = reading  # type: ignore[method-assign]
     result = session.run()
     assert result.success_run and result.climbed, result.failure
     assert session.world.staircase() is not None
     assert result.records == []  # nothing in the corridor
-    # perception reads frames until the plan is done; the climb (Spot's own locomotion) needs none
-    climbed_at = next(t.t_s for t in session.executor.transitions if t.target.value == "climb")
-    assert phases_read and Phase.CLIMB not in phases_read and climbed_at > 0
     robot = backend.robot
     assert "enter_joint_control" in robot.events and any(e.startswith("walk") for e in robot.events)
     assert len(robot.commands) > 0 and all(c.is_finite() for c in robot.commands)
