@@ -87,7 +87,7 @@ class TaskPlanExecutor:
         self._seg: SegmentPlan | None = None
         self._phase_t0 = 0.0
         self._now = 0.0
-        self._stall = PushGovernor(
+        self._push = PushGovernor(
             settings.stall_eps_m,
             settings.push_max_lead_m,
             settings.push_hold_lead_m,
@@ -340,7 +340,7 @@ class TaskPlanExecutor:
             self._rec.pushes += 1
             self._box_at_push = self.world.get(self._rec.task.object_id).box
             self.tracker.begin_push(self._rec.task.object_id, self._prim)
-            self._stall.reset(self.feedback.tilt_deg)
+            self._push.reset(self.feedback.tilt_deg)
             self._go(Phase.PUSH, f"at the primitive start; push attempt {self._rec.pushes}")
 
     def _on_push(self) -> None:
@@ -350,15 +350,15 @@ class TaskPlanExecutor:
         push = self._seg.push
         target = push.at(self._elapsed)
         if fb.foot_position is not None:
-            target = self._stall.target(target, fb.foot_position)
+            target = self._push.target(target, fb.foot_position)
         self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, target)
         if fb.in_contact and fb.foot_position is not None:
             self.tracker.contact(oid, fb.foot_position)
             force, limit = self._push_force(fb)
-            self._stall.update(self._now, fb.foot_position, force, limit, fb.tilt_deg)
-            if self._stall.stalled_for(self._now) >= self.settings.stall_window_s:
+            self._push.update(self._now, fb.foot_position, force, limit, fb.tilt_deg)
+            if self._push.stalled_for(self._now) >= self.settings.stall_window_s:
                 moved = self._moved_in_task_m()
-                at = f"at {self._stall.why_saturated}"
+                at = f"at {self._push.describe()}"
                 if moved >= self.settings.partial_push_thresh_m:
                     # it gave way in this task, then stopped (against a wall, another object, at
                     # the foot's reach): not immovable; the visual update and evaluation decide
@@ -375,22 +375,22 @@ class TaskPlanExecutor:
                 self._go(Phase.RETREAT, "stall: object marked static, aborting the push")
                 return
         else:
-            self._stall.lose_contact()
+            self._push.lose_contact()
         if self._elapsed < push.duration_s:
             return
         reached = fb.foot_position is None or (
             float(np.linalg.norm(push.points[-1] - fb.foot_position)) < PUSH_END_REACHED_M
         )
         # a foot held back in contact keeps pushing until it reaches the end or the stall window ends
-        holding = fb.in_contact and self._stall.watching and not reached
-        hold_s = self._stall.ramp_time_s + self.settings.stall_window_s + PUSH_HOLD_GRACE_S
+        holding = fb.in_contact and self._push.watching and not reached
+        hold_s = self._push.ramp_time_s + self.settings.stall_window_s + PUSH_HOLD_GRACE_S
         if holding and self._elapsed < push.duration_s + hold_s:
             return
         # the push stays open in the tracker until the foot is back: while the leg retreats it still
         # hides the object, and partial views would corrupt the visual update (it is taken after)
         self._push_open = True
         why = "push path complete" if reached or not holding else "push held without progress"
-        self._go(Phase.RETREAT, f"{why} (peak push force {self._stall.peak_force_n:.0f} N)")
+        self._go(Phase.RETREAT, f"{why} (peak push force {self._push.peak_force_n:.0f} N)")
 
     def _push_force(self, fb: ControlFeedback) -> tuple[float, float]:
         """(estimated push force along the primitive, the tripod's limit now) in N."""

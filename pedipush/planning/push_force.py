@@ -113,6 +113,7 @@ class PushGovernor:
         self._saturated_since: float | None = None
         self._last: tuple[float, float] | None = None
         self.peak_force_n = 0.0
+        self.force_n, self.limit_n = 0.0, math.inf  # the latest estimate and limit
         self.why_saturated = ""
 
     def lose_contact(self) -> None:
@@ -136,6 +137,7 @@ class PushGovernor:
         tilt_rate = 0.0 if self._last is None or dt <= 0 else abs(tilt_deg - self._last[1]) / dt
         self._last = (now_s, tilt_deg)
         self.peak_force_n = max(self.peak_force_n, force_n)
+        self.force_n, self.limit_n = force_n, limit_n
         if self._anchor is None or float(np.linalg.norm(foot - self._anchor[1])) > self.eps_m:
             if self._ramping:  # the object gave way at this lead: keep it while it slides
                 self._breakaway_lead = max(self._breakaway_lead, self._lead)
@@ -151,13 +153,17 @@ class PushGovernor:
                 lead = min(lead, self._lead * limit_n / force_n)
             self._lead = max(self.hold_lead_m, lead)
             if still:
-                self._saturate(now_s, "body tilt" if tilted else f"{force_n:.0f} N at the {limit_n:.0f} N limit")
+                self._saturate(now_s, "the body tilted" if tilted else "the force limit")
         elif still and not self._ramping:  # it has just stopped: start gently, then ramp
             self._lead, self._ramping = min(self._lead, self.hold_lead_m), True
         elif still and self._lead >= self.ramp_max_lead_m:
-            self._saturate(now_s, f"the largest lead, {self.ramp_max_lead_m * 1e3:.0f} mm ({force_n:.0f} N)")
+            self._saturate(now_s, f"the largest lead ({self.ramp_max_lead_m * 1e3:.0f} mm)")
         elif still:
             self._lead = min(self.ramp_max_lead_m, self._lead + self.ramp_m_s * dt)
+
+    def describe(self) -> str:
+        """The stall's force, e.g. ``44 N (limit 45 N, reached the force limit)``."""
+        return f"{self.force_n:.0f} N (limit {self.limit_n:.0f} N, reached {self.why_saturated})"
 
     def _saturate(self, now_s: float, why: str) -> None:
         if self._saturated_since is None:
