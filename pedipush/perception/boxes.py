@@ -29,13 +29,24 @@ GRAZING_TOP_DEPTH_M = 0.04
 MIN_BOX_SIZE_M = 0.02
 
 
-def support_height(stair: Staircase | None, ground_z: float, x_stair: float, y_stair: float) -> tuple[int, float]:
-    """(tread index, surface z) under a stair-frame point (ground outside the stair)."""
+def support_height(
+    stair: Staircase | None, ground_z: float, x_stair: float, y_stair: float, y_center: float | None = None
+) -> tuple[int, float]:
+    """(tread index, surface z) under a stair-frame point (ground outside the stair).
+
+    With ``y_center`` (the object's lateral centre), a point laterally past the tread's end
+    still stands on the tread while that centre is over the tread: an object pushed to an open
+    edge overhangs it but rests on it as long as its centre of mass is over the tread (its
+    lowest points past the edge are the overhanging side, or pixels smeared down past it).
+    """
     if stair is None:
         return 0, ground_z
     k = stair.tread_index_at(x_stair)
-    lo, hi = stair.lateral_extent(max(k, 1))
-    if k == 0 or not (lo - SUPPORT_LATERAL_SLACK_M <= y_stair <= hi + SUPPORT_LATERAL_SLACK_M):
+    if k == 0:
+        return 0, ground_z
+    lo, hi = stair.lateral_extent(k)
+    on_tread = lo - SUPPORT_LATERAL_SLACK_M <= y_stair <= hi + SUPPORT_LATERAL_SLACK_M
+    if not on_tread and (y_center is None or not lo <= y_center <= hi):
         return 0, ground_z
     return k, stair.tread_height(k)
 
@@ -68,10 +79,11 @@ def stair_aligned_box(
     z = points[:, 2]
     z10, z2, top = percentile1d(z, (LOWEST_PCT, GAP_PCT, TOP_PCT))
     lowest = z <= z10 + LOWEST_BAND_M
-    k, sz = support_height(stair, ground_z, median1d(xy[lowest, 0]), median1d(xy[lowest, 1]))
-    gap = z2 - sz
     x0, x1 = percentile1d(xy[:, 0], extent_pct)
     y0, y1 = percentile1d(xy[:, 1], extent_pct)
+    y_mid = (y0 + y1) / 2
+    k, sz = support_height(stair, ground_z, median1d(xy[lowest, 0]), median1d(xy[lowest, 1]), y_mid)
+    gap = z2 - sz
     top_pts = z > top - TOP_BAND_M
     if top_pts.sum() >= 2:
         t90, t10 = percentile1d(xy[top_pts, 0], TOP_DEPTH_PCT)

@@ -342,7 +342,13 @@ class Tracker:
         if int(keep.sum()) < MIN_BOUNDED_POINTS:
             return det
         pts = det.points[keep]
-        box, _, _ = stair_aligned_box(pts, self._stairs(), self.world.ground_z, yaw=det.box.yaw)
+        # the footprint from the points that stay; the bottom is the view's (its support), the
+        # top at most the known height above it
+        fit, _, _ = stair_aligned_box(pts, self._stairs(), self.world.ground_z, yaw=det.box.yaw)
+        bottom = det.box.bottom_z
+        height = min(fit.top_z - bottom, t.height_m + HEIGHT_GROWTH_TOL_M)
+        center = np.array([fit.center[0], fit.center[1], bottom + height / 2])
+        box = OrientedBox(center, np.array([fit.size[0], fit.size[1], height]), det.box.yaw)
         log.info(
             "object %d: view %.2f m tall cut to its %.2f m (%d foreign points above it shed)",
             obj.id,
