@@ -355,7 +355,8 @@ class TaskPlanExecutor:
         if fb.in_contact and fb.foot_position is not None:
             self.tracker.contact(oid, fb.foot_position)
             force, limit = self._push_force(fb)
-            self._push.update(self._now, fb.foot_position, force, limit, fb.tilt_deg)
+            testing = self._moved_in_task_m() < self.settings.partial_push_thresh_m  # not given way yet
+            self._push.update(self._now, fb.foot_position, force, limit, fb.tilt_deg, ramp=testing)
             if self._push.stalled_for(self._now) >= self.settings.stall_window_s:
                 moved = self._moved_in_task_m()
                 at = f"at {self._push.describe()}"

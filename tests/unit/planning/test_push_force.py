@@ -97,3 +97,17 @@ def test_an_object_that_gives_way_resets_the_stall_and_keeps_the_breakaway_lead(
     assert moved_at is not None and gov.stalled_for(t) == 0.0
     # while it slides the lead stays at the lead that broke it loose (not back at the hold lead)
     assert float(np.linalg.norm(gov.target(foot + np.array([0, 1.0, 0]), foot) - foot)) >= 0.04
+
+
+def test_an_object_that_already_moved_is_held_gently_not_ramped() -> None:
+    """Blocked after it gave way (against a wall): no movability test, the hold lead only."""
+    gov = governor()
+    gov.reset(0.0)
+    foot, t, leads = np.zeros(3), 0.0, []
+    while t < 3.0:
+        target = gov.target(foot + np.array([0.0, 1.0, 0.0]), foot)
+        leads.append(float(np.linalg.norm(target - foot)))
+        gov.update(t, foot, 1500.0 * leads[-1], 45.0, 0.0, ramp=False)
+        t += 0.02
+    assert max(leads[20:]) <= 0.008 + 1e-9 and gov.stalled_for(t) > 2.5
+    assert gov.why_saturated == "a stop after the object had moved"
