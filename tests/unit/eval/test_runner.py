@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +14,7 @@ import pytest
 from pedipush.config import DEFAULT_SCENE, SCENES_DIR, ConfigError, load_scene
 from pedipush.eval.outcome import Tolerances, TrueObject
 from pedipush.eval.runner import SUMMARY_SCHEMA, Trial, TrialSpec, run_trial, trial_config, trial_name
-from pedipush.eval.trial import Judge, trial_summary, world_objects
+from pedipush.eval.trial import Judge, trial_objects, trial_summary, world_objects
 from pedipush.planning.executor_types import Phase, TaskOutcome, TaskRecord, Transition
 from pedipush.planning.task_plan import PushTask
 from pedipush.runtime.session import RunResult
@@ -155,3 +156,37 @@ def test_judge_measures_each_push_at_its_end() -> None:
     world.update_object(obj.id, "predicted", predicted_box=_box(1.3, 0.23))
     judge.on_transition(Transition(9.0, Phase.RETREAT, Phase.STAND_DOWN, "foot back", obj.id), world)
     assert judge.ground_truth_errors_m == {obj.id: [pytest.approx(0.03, abs=1e-4)]}
+
+
+class _StairTruth(_Truth):
+    """One box on tread 1 of a 1.2 m wide staircase, started at ``start``."""
+
+    def __init__(self, start: np.ndarray) -> None:
+        super().__init__()
+        self.start = start
+
+    def true_objects(self) -> list[TrueObject]:
+        (o,) = super().true_objects()
+        return [replace(o, start_center=self.start, start_yaw=0.0)]
+
+    def true_staircase(self) -> Staircase:
+        return Staircase(0, np.array([1.2, 0.0, -0.01]), 0.0, 0.18, 0.3, 1.2, 3)  # tread 1 at 0.17 m
+
+
+@pytest.mark.parametrize(
+    ("moved_m", "climbed", "tracked_off_m", "outcome"),
+    [
+        (0.0, True, 0.02, "left"),  # outside the corridor, known, untouched, climbed past: a success
+        (0.03, True, 0.02, "skipped"),  # something pushed it: not left alone
+        (0.0, False, 0.02, "skipped"),  # no climb past it
+        (0.0, True, 0.2, "lost"),  # the world model does not know where it is
+    ],
+)
+def test_an_object_left_alone_is_a_success_only_untouched_known_and_passed(
+    moved_m: float, climbed: bool, tracked_off_m: float, outcome: str
+) -> None:
+    truth = _StairTruth(np.array([1.3, -moved_m, 0.27]))
+    world = WorldModel()
+    obj = world.add_object(_box(1.3 + tracked_off_m, 0.0), np.zeros((0, 3)), 0.0)
+    rows = trial_objects(_result(world, [], climbed), truth, {0: obj.id}, Tolerances())
+    assert rows[0]["outcome"] == outcome and rows[0]["success"] is (outcome == "left")
