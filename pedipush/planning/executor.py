@@ -360,6 +360,12 @@ class TaskPlanExecutor:
             if self._push.stalled_for(self._now) >= self.settings.stall_window_s:
                 moved = self._moved_in_task_m()
                 at = f"at {self._push.describe()}"
+                if not self._push.at_force:
+                    # the lead ran out with the force far below the limit: the leg is at its reach
+                    # (or touches with another link), the object was never pressed: no movability test
+                    self._push_open = True
+                    self._go(Phase.RETREAT, f"push held {at} without the force to test the object")
+                    return
                 if moved >= self.settings.partial_push_thresh_m:
                     # it gave way in this task, then stopped (against a wall, another object, at
                     # the foot's reach): not immovable; the visual update and evaluation decide

@@ -25,6 +25,8 @@ MIN_LEVER_M = 0.05
 STILL_BEFORE_RAMP_S = 0.2
 #: at the force limit the lead shrinks this many times faster than it ramps up (at least)
 BACKOFF_RATE = 2.0
+#: a stall at the largest lead tests the object only if the force reached this share of the limit
+AT_FORCE_SHARE = 0.8
 #: on a tilt the lead is cut to this share of itself at every update (the body tips in tenths
 #: of a second: 60 N tilted a tripod past 8° within 0.4 s, measured)
 TILT_BACKOFF_SHARE = 0.7
@@ -164,9 +166,19 @@ class PushGovernor:
         elif still and not self._ramping:  # it has just stopped: start gently, then ramp
             self._lead, self._ramping = min(self._lead, self.hold_lead_m), True
         elif still and self._lead >= self.ramp_max_lead_m:
-            self._saturate(now_s, f"the largest lead ({self.ramp_max_lead_m * 1e3:.0f} mm)")
+            self._saturate(now_s, self._largest_lead_why)
         elif still:
             self._lead = min(self.ramp_max_lead_m, self._lead + self.ramp_m_s * dt)
+
+    @property
+    def at_force(self) -> bool:
+        """The stall pressed the object as hard as allowed (or the body tilted): a movability
+        test. At the largest lead with a small force the leg is at its reach, not pressing."""
+        return self.why_saturated != self._largest_lead_why or self.force_n >= AT_FORCE_SHARE * self.limit_n
+
+    @property
+    def _largest_lead_why(self) -> str:
+        return f"the largest lead ({self.ramp_max_lead_m * 1e3:.0f} mm)"
 
     def describe(self) -> str:
         """The stall's force, e.g. ``44 N (limit 45 N, reached the force limit)``."""

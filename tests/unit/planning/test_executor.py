@@ -147,6 +147,7 @@ def run(
     foot_moves: bool = True,
     max_ticks: int = 4000,
     foot_stops_at_m: float = 0.0,
+    push_force_n: float = 60.0,
 ) -> None:
     """Plays the control task: walks via the robot, reports contact and stance feedback."""
     robot = ROBOTS[ex]
@@ -165,10 +166,13 @@ def run(
         foot = req.foot_target
         if foot is not None and not foot_moves and ex.phase is Phase.PUSH:
             foot = tracker.prim.contact_at(foot_stops_at_m) if tracker.prim else foot
+        pressing = contact and ex.phase is Phase.PUSH
         ex.feedback = ControlFeedback(
             t,
-            in_contact=contact and ex.phase is Phase.PUSH,
+            in_contact=pressing,
             foot_position=foot,
+            # a foot held by an immovable object presses at the limit (the estimator's force)
+            foot_force=tracker.prim.direction_vec * push_force_n if pressing and tracker.prim is not None else None,
             tripod_ready=req.mode is ControlMode.TRIPOD,
             standing=req.mode is not ControlMode.TRIPOD,
             walk_id=walk_id,
@@ -416,3 +420,15 @@ def test_phase_table_covers_every_phase_and_every_taken_transition() -> None:
     for _ in Phase:
         reachable |= {n for p in reachable for n in PHASES[p].next}
     assert reachable == set(Phase)
+
+
+def test_a_stall_without_force_is_not_a_movability_test() -> None:
+    """The lead ran out at the foot's reach with 5 N on the object: it was never pressed, so it is
+    not marked static; the push ends held and the task goes on."""
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner(), stall_window_s=1.0, max_retries=0)
+    run(ex, tr, foot_moves=False, foot_stops_at_m=0.03, push_force_n=5.0)
+    assert w.get(oid).movability is not Movability.STATIC
+    assert ex.records[0].outcome is not TaskOutcome.MARKED_STATIC
+    assert any("without the force to test the object" in t.reason for t in ex.transitions)

@@ -66,7 +66,7 @@ def test_force_ramps_to_the_limit_and_the_stall_counts_from_there() -> None:
     stall = gov.stalled_for(t)
     ramp_s = 0.2 + (45.0 / 1500.0 - 0.008) / 0.02
     assert 6.0 - ramp_s - 0.1 < stall < 6.0 - ramp_s + 0.1
-    assert gov.why_saturated == "the force limit" and "limit 45 N" in gov.describe()
+    assert gov.why_saturated == "the force limit" and "limit 45 N" in gov.describe() and gov.at_force
 
 
 def test_a_stiff_leg_stops_at_its_largest_lead_a_tilt_backs_off() -> None:
@@ -75,6 +75,7 @@ def test_a_stiff_leg_stops_at_its_largest_lead_a_tilt_backs_off() -> None:
     assert leads[20] < 0.012  # a foot that has just stopped presses gently, then ramps
     assert leads.max() == pytest.approx(0.08, abs=1e-3) and gov.stalled_for(t) > 1.5
     assert gov.why_saturated == "the largest lead (80 mm)"
+    assert not gov.at_force  # 24 N of a 70 N limit at the largest lead: the leg is at its reach
     gov = governor()
     leads, t = run_still(gov, force_per_m=1500.0, limit_n=70.0, seconds=6.0, tilt=lambda f: f / 8.0)
     assert 1500.0 * leads[-50:].max() < 4.0 * 8.0 * 1.2  # held near the 4° tilt margin (32 N)
