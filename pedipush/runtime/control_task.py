@@ -36,9 +36,10 @@ class TripodEstimate:
     """What the robot knows of itself in a tripod stance (odom, nominal model)."""
 
     foot: FloatArray  # the manipulating foot
-    stance_feet: FloatArray  # (3, 3) the three stance feet
-    com: FloatArray  # whole-body centre of mass
-    force: FloatArray | None  # the force the foot applies (N), only while in contact
+    #: only while in contact (what the push governor needs; kept out of the other ticks)
+    stance_feet: FloatArray | None = None  # (3, 3) the three stance feet
+    com: FloatArray | None = None  # whole-body centre of mass
+    force: FloatArray | None = None  # the force the foot applies (N)
 
 
 class ControlTask:
@@ -165,18 +166,17 @@ class ControlTask:
         )
 
     def _tripod_estimate(self, state: RobotState, leg: str) -> TripodEstimate:
-        """The manipulating foot, the stance feet and the CoM from the measured joints and the
-        robot's own body pose on the nominal model, and the foot's push force f = −J⁻ᵀ τ_ext
-        (τ_ext = Jᵀ f_ext: the estimator's external torque on the leg) while in contact."""
+        """The manipulating foot from the measured joints and the robot's own body pose on the
+        nominal model; while in contact also the stance feet, the CoM and the foot's push force
+        f = −J⁻ᵀ τ_ext (τ_ext = Jᵀ f_ext: the estimator's external torque on the leg)."""
         li = ("fl", "fr").index(leg)
         q = self.rigid.config(state.body.position, state.body.quaternion, state.joints.position)
         feet = self.rigid.foot_positions(q)
-        force = None
-        if self._contact:
-            jac = self.rigid.foot_jacobians(q)[li][:, 6 + 3 * li : 9 + 3 * li]
-            f_ext, *_ = np.linalg.lstsq(jac.T, self._tau_ext, rcond=FORCE_RCOND)
-            force = -f_ext
-        return TripodEstimate(feet[li], np.delete(feet, li, axis=0), self.rigid.com(q), force)
+        if not self._contact:
+            return TripodEstimate(feet[li])
+        jac = self.rigid.foot_jacobians(q)[li][:, 6 + 3 * li : 9 + 3 * li]
+        f_ext, *_ = np.linalg.lstsq(jac.T, self._tau_ext, rcond=FORCE_RCOND)
+        return TripodEstimate(feet[li], np.delete(feet, li, axis=0), self.rigid.com(q), -f_ext)
 
     def _walk(self, req: ControlRequest) -> None:
         if req.walk_id != self._walk_id and req.walk_goal is not None:
