@@ -78,9 +78,16 @@ def object_cause(obj: dict[str, Any], entry: dict[str, Any]) -> str | None:
     outcome, expected = obj.get("outcome"), obj.get("expected")
     if outcome == "skipped" and obj.get("tracked_id") is None:
         return _trial_level_cause(entry) or "perception miss"
+    if reason == "the robot fell":
+        return "fell"  # the fall ended this object's task (whatever its box says after)
+    err = obj.get("final_tracking_error_m")
     if outcome == "lost":
-        still_tracked = obj.get("final_tracking_error_m") is not None and obj.get("executor_outcome") != "lost"
-        return "box grew / wrong size" if still_tracked else "tracking lost after push"
+        if obj.get("executor_outcome") == "lost" or err is None:
+            return "tracking lost after push"
+        if err > TRACKING_TOLERANCE_M:
+            return "box grew / wrong size"
+        # known within the tolerance, only unseen at the end: the reason its task ended with
+        # decides (a planner failure, a partial push …), below
     if outcome == "marked_static" and expected != "marked_static":
         return "wrongly static"
     if expected == "marked_static" and outcome != "marked_static":
@@ -97,12 +104,13 @@ def object_cause(obj: dict[str, Any], entry: dict[str, Any]) -> str | None:
     if outcome == "not_cleared" and obj.get("executor_outcome") == "cleared":
         # the executor finished the primitive, the true object is not at the edge: a box off the
         # true object (tracking error past the tolerance), else a primitive that ended early
-        err = obj.get("final_tracking_error_m")
         if err is not None and err > TRACKING_TOLERANCE_M:
             return "box grew / wrong size"
         return "stopped short of the edge"
     if outcome == "skipped":
         return "perception miss"
+    if outcome == "lost":
+        return "tracking lost after push"
     return "other"
 
 
