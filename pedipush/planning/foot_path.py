@@ -15,6 +15,8 @@ from pedipush.planning.foot_path_collision import CollisionChecker, object_label
 from pedipush.planning.foot_path_smooth import cut_corners, path_length, shortcut, time_parameterise
 from pedipush.planning.legs import (
     FOOT_RADIUS_M,
+    SHANK,
+    SHANK_RADIUS_M,
     BodyPose,
     PlanningError,
     ReachTable,
@@ -22,6 +24,7 @@ from pedipush.planning.legs import (
     check_reach,
     reach_margin,
     reach_table,
+    shank_points,
 )
 from pedipush.planning.settings import PlanningConfig
 from pedipush.planning.stance import PushSegment, push_points, reachable_segment, select_leg, stance_rest_foot
@@ -202,14 +205,37 @@ class PlannerBase:
         raise NotImplementedError
 
     # --------------------------------------------------------------- shared helpers
-    def reach_ok(self, leg: str, body: BodyPose, points: FloatArray) -> np.ndarray:
-        """Exact IK reach test (for path checks; the A* grid uses the precomputed table)."""
-        return np.asarray(reach_margin(leg, body, points, self.cfg) >= self.cfg.min_reach_margin_rad)
+    def reach_ok(self, leg: str, body: BodyPose, points: FloatArray, checker: CollisionChecker) -> np.ndarray:
+        """Can the leg hold its foot at ``points`` (N, 3): the exact IK reach test, and with the
+        terrain stance model the lower leg clear of every solid of ``checker`` (for path checks;
+        the A* grid uses the precomputed reach table and :meth:`shin_ok`)."""
+        ok = np.asarray(reach_margin(leg, body, points, self.cfg) >= self.cfg.min_reach_margin_rad)
+        if self.cfg.stance_on_terrain and ok.any():
+            ok[ok] = self.shin_ok(leg, body, np.atleast_2d(points)[ok], checker)
+        return ok
+
+    def near_pad_m(self, checker: CollisionChecker) -> float:
+        """How far around a search region solids matter: the foot sphere and margin, and with the
+        shin checked (terrain stance model) the whole lower leg up to the knee."""
+        pad = checker.foot_radius_m + self.cfg.margin_m + NEAR_SOLIDS_PAD_M
+        return max(pad, SHANK + NEAR_SOLIDS_PAD_M) if self.cfg.stance_on_terrain else pad
+
+    def shin_ok(self, leg: str, body: BodyPose, points: FloatArray, checker: CollisionChecker) -> np.ndarray:
+        """Mask (N,) of foot centres whose lower-leg capsule (knee to foot, from the IK at ``body``)
+        keeps clear of every solid but for the allowed graze ``shin_graze_m``: on steep stairs a
+        foot reaching over the next tread brings the shin down onto that tread's nose, and the shin
+        pressing there tips the tripod (the foot path must make the foot, not the shin, touch)."""
+        pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+        if not len(pts) or not checker.solids:
+            return np.ones(len(pts), dtype=bool)
+        shin = shank_points(leg, body, pts)
+        d = checker.distances(shin.reshape(-1, 3)).min(axis=1).reshape(shin.shape[:2]).min(axis=1)
+        return np.asarray(d >= SHANK_RADIUS_M - self.cfg.shin_graze_m)
 
     def segment_ok(self, a: FloatArray, b: FloatArray, checker: CollisionChecker, leg: str, body: BodyPose) -> bool:
         if not checker.segment_free(a, b, self.cfg.margin_m):
             return False
-        return bool(self.reach_ok(leg, body, sample_polyline(np.array([a, b]), REACH_CHECK_STEP_M)).all())
+        return bool(self.reach_ok(leg, body, sample_polyline(np.array([a, b]), REACH_CHECK_STEP_M), checker).all())
 
     def _contact(self, what: str, a: FloatArray, b: FloatArray, checker: CollisionChecker) -> None:
         if not checker.segment_free(a, b, -CONTACT_TOL_M, step_m=CONTACT_TOL_M):
@@ -236,7 +262,7 @@ class PlannerBase:
         widest = max(SEARCH_SCALES)  # the region every search scale stays within
         up = np.array([0.0, 0.0, widest * self.cfg.grid_ceiling_m])
         region = (np.minimum(a, b) - widest * pad, np.maximum(a, b) + widest * pad + up)
-        checker = checker.near(*region, checker.foot_radius_m + self.cfg.margin_m + NEAR_SOLIDS_PAD_M)
+        checker = checker.near(*region, self.near_pad_m(checker))
         if self.segment_ok(a, b, checker, leg, body):
             return FreePath(np.array([a, b]))
         for scale in SEARCH_SCALES:
@@ -258,7 +284,7 @@ class PlannerBase:
 
     def _polyline_ok(self, path: FloatArray, checker: CollisionChecker, leg: str, body: BodyPose) -> bool:
         return checker.path_free(path, self.cfg.margin_m) and bool(
-            self.reach_ok(leg, body, sample_polyline(path, REACH_CHECK_STEP_M)).all()
+            self.reach_ok(leg, body, sample_polyline(path, REACH_CHECK_STEP_M), checker).all()
         )
 
     def _reverse(

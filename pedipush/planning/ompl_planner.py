@@ -66,7 +66,7 @@ class OmplPlanner(PlannerBase):
             # alone, not of how many searches ran before in the process (OMPL logs that the seed
             # changed after first use; the log is off)
             ou.RNG.setSeed(int(c.ompl_seed))
-        near = checker.near(lo, hi, checker.foot_radius_m + c.margin_m + 0.05)
+        near = checker.near(lo, hi, self.near_pad_m(checker))
         need = c.margin_m + CHECK_RESOLUTION_M / 2
         counter = [0]
 
@@ -75,7 +75,9 @@ class OmplPlanner(PlannerBase):
             counter[0] += 1
             if near.clearance_point(x, y, z) < need:
                 return False
-            return reach_margin_point(leg, body, (x, y, z), c) >= c.min_reach_margin_rad
+            if reach_margin_point(leg, body, (x, y, z), c) < c.min_reach_margin_rad:
+                return False
+            return not c.stance_on_terrain or bool(self.shin_ok(leg, body, np.array([[x, y, z]]), near)[0])
 
         space = ob.RealVectorStateSpace(3)
         bounds = ob.RealVectorBounds(3)

@@ -39,7 +39,7 @@ ROBOT_HALF_WIDTH_M = 0.21
 WALL_CLEARANCE_M = 0.04
 #: stance candidates: the body this much behind or ahead of the nominal ``foot_ahead_m`` (m),
 #: shifted laterally along the step within ±STANCE_LATERAL_RANGE_M in STANCE_LATERAL_STEP_M steps
-STANCE_AHEAD_OFFSETS_M = (0.0, -0.06, 0.06)
+STANCE_AHEAD_OFFSETS_M = (0.0, -0.06, 0.06, 0.12, -0.12, 0.18)
 STANCE_LATERAL_RANGE_M = 0.45
 STANCE_LATERAL_STEP_M = 0.015
 #: the terrain profile runs on this far before the first riser and past the last tread (m)
@@ -178,17 +178,28 @@ def reachable_segment(
     return PushSegment(leg, body, d0_m, d1, float(m[:n_ok].min()), nxt)
 
 
+def terrain_zs(stairs: Staircase | None, xy: npt.ArrayLike, ground_z: float = 0.0) -> FloatArray:
+    """Support heights (...,) under odom points (..., ≥2): a tread when on the staircase, else the ground."""
+    pts = np.asarray(xy, dtype=np.float64)
+    flat = pts.reshape(-1, pts.shape[-1])[:, :2]
+    if stairs is None:
+        return np.full(pts.shape[:-1], float(ground_z))
+    ground = float(stairs.origin[2])
+    p = stairs.to_stair(np.column_stack([flat, np.zeros(len(flat))]))
+    i = np.where(p[:, 0] < 0, 0, np.floor(p[:, 0] / stairs.run_m).astype(int) + 1)
+    if stairs.total_steps is not None:
+        i = np.minimum(i, stairs.total_steps)
+    z = np.full(len(flat), ground)
+    for k in np.unique(i[i > 0]):
+        y_lo, y_hi = stairs.lateral_extent(int(k))
+        on = (i == k) & (p[:, 1] >= y_lo) & (p[:, 1] <= y_hi)
+        z[on] = stairs.tread_height(int(k))
+    return z.reshape(pts.shape[:-1])
+
+
 def terrain_z(stairs: Staircase | None, xy: npt.ArrayLike, ground_z: float = 0.0) -> float:
     """Support height under an odom point: a tread when on the staircase, else the ground."""
-    if stairs is None:
-        return ground_z
-    ground_z = float(stairs.origin[2])
-    p = stairs.to_stair([[*np.asarray(xy, dtype=np.float64)[:2], 0.0]])[0]
-    i = stairs.tread_index_at(float(p[0]))
-    y_lo, y_hi = stairs.lateral_extent(max(i, 1))
-    if i == 0 or not (y_lo <= p[1] <= y_hi):
-        return ground_z
-    return stairs.tread_height(i)
+    return float(terrain_zs(stairs, np.asarray(xy, dtype=np.float64)[None, :2], ground_z)[0])
 
 
 #: Spot keeps its feet off tread edges: a foot moves along the walk by one of these shifts until
@@ -197,49 +208,82 @@ FOOT_SHIFTS_M = (0.0, 0.03, -0.03, 0.06, -0.06, 0.09, -0.09, 0.12, -0.12)
 EDGE_MARGIN_M = 0.06
 
 
+def footholds(stairs: Staircase | None, xy: npt.ArrayLike, yaw: float, ground_z: float = 0.0) -> FloatArray:
+    """(N, 3) (x, y, support z) where standing feet nominally at ``xy`` (N, ≥2) land: each moves
+    along the walk by the first of FOOT_SHIFTS_M whose support is flat EDGE_MARGIN_M either side
+    (off the tread edges), else stays where it is."""
+    p = np.atleast_2d(np.asarray(xy, dtype=np.float64))[:, :2]
+    u = np.array([math.cos(yaw), math.sin(yaw)])
+    shifts = np.asarray(FOOT_SHIFTS_M)
+    probes = np.array([0.0, -EDGE_MARGIN_M, EDGE_MARGIN_M])
+    q = p[:, None, None, :] + (shifts[None, :, None, None] + probes[None, None, :, None]) * u  # (N, S, 3, 2)
+    h = terrain_zs(stairs, q, ground_z)  # (N, S, 3)
+    flat = (np.abs(h[..., 1:] - h[..., :1]) < FLAT_SUPPORT_M).all(axis=2)  # (N, S)
+    k = np.argmax(flat, axis=1)
+    found = flat[np.arange(len(p)), k]
+    out = np.column_stack([q[np.arange(len(p)), k, 0], h[np.arange(len(p)), k, 0]])
+    out[~found] = np.column_stack([p[~found], h[~found, 0, 0]])  # shift 0 is the foot's own spot
+    return out
+
+
 def foothold(stairs: Staircase | None, xy: npt.ArrayLike, yaw: float, ground_z: float = 0.0) -> FloatArray:
     """(x, y, support z) where a standing foot nominally at ``xy`` lands, off the tread edges."""
-    p = np.asarray(xy, dtype=np.float64)[:2]
-    u = np.array([math.cos(yaw), math.sin(yaw)])
-    for shift in FOOT_SHIFTS_M:
-        q = p + shift * u
-        h = terrain_z(stairs, q, ground_z)
-        sides = (-EDGE_MARGIN_M, EDGE_MARGIN_M)
-        if all(abs(terrain_z(stairs, q + e * u, ground_z) - h) < FLAT_SUPPORT_M for e in sides):
-            return np.array([q[0], q[1], h])
-    return np.array([p[0], p[1], terrain_z(stairs, p, ground_z)])
+    return footholds(stairs, np.asarray(xy, dtype=np.float64)[None, :2], yaw, ground_z)[0]
+
+
+def stance_poses(
+    stairs: Staircase | None, xy: npt.ArrayLike, yaw: float, ground_z: float, cfg: PlanningConfig
+) -> list[BodyPose]:
+    """The standing body poses at (x, y) (B, 2), all heading ``yaw``. With ``cfg.stance_on_terrain``
+    each foot is on its :func:`foothold`, the body at standing height over the mean foot height and
+    pitched with the terrain between the front and the hind feet (how Spot, and the sim's walker,
+    stand on stairs); otherwise the body is level at standing height over the front feet's support."""
+    xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))[:, :2]
+    c, s_ = math.cos(yaw), math.sin(yaw)
+    rot = np.array([[c, -s_], [s_, c]])
+    if not cfg.stance_on_terrain:
+        front = np.array([leg_fk(f, STANDING)[0][:2] for f in FRONT_LEGS]) @ rot.T  # (2, 2)
+        z = terrain_zs(stairs, xy[:, None, :] + front[None], ground_z).max(axis=1)
+        return [BodyPose(float(x), float(y), yaw, float(h) + standing_height()) for (x, y), h in zip(xy, z)]
+    nominal = leg_fk("fl", STANDING)[0]
+    feet_b = np.array([nominal * [1.0, s, 1.0] - [dx, 0.0, 0.0] for dx in (0.0, 2 * HIP_X) for s in (1.0, -1.0)])
+    feet = xy[:, None, :] + (feet_b[:, :2] @ rot.T)[None]  # (B, 4, 2): fl, fr, hl, hr laid out flat
+    z = footholds(stairs, feet.reshape(-1, 2), yaw, ground_z)[:, 2].reshape(-1, 4)
+    front, hind = z[:, :2].mean(axis=1), z[:, 2:].mean(axis=1)
+    pitch = np.clip(-np.arctan2(front - hind, 2 * HIP_X), -STANCE_MAX_PITCH_RAD, STANCE_MAX_PITCH_RAD)
+    height = z.mean(axis=1) + standing_height()
+    return [BodyPose(float(x), float(y), yaw, float(h), float(p)) for (x, y), h, p in zip(xy, height, pitch)]
 
 
 def stance_pose(
     stairs: Staircase | None, x: float, y: float, yaw: float, ground_z: float, cfg: PlanningConfig
 ) -> BodyPose:
-    """The standing body pose at (x, y, yaw). With ``cfg.stance_on_terrain`` each foot is on its
-    :func:`foothold`, the body at standing height over the mean foot height and pitched with the
-    terrain between the front and the hind feet (how Spot, and the sim's walker, stand on stairs);
-    otherwise the body is level at standing height over the front feet's support."""
-    flat = BodyPose(x, y, yaw, 0.0)
+    """The standing body pose at (x, y, yaw) (:func:`stance_poses`)."""
+    return stance_poses(stairs, [[x, y]], yaw, ground_z, cfg)[0]
+
+
+def stance_rest_feet(
+    leg: str, bodies: Sequence[BodyPose], stairs: Staircase | None, cfg: PlanningConfig, ground_z: float = 0.0
+) -> FloatArray:
+    """Centres (B, 3, odom) of ``leg``'s foot standing at each body: on its foothold, off the tread
+    edges (with ``cfg.stance_on_terrain``; else at its nominal spot, on the support below)."""
+    if not bodies:
+        return np.zeros((0, 3))
+    rest = np.array([rest_foot(leg, b) for b in bodies])
     if not cfg.stance_on_terrain:
-        front_z = max(terrain_z(stairs, rest_foot(f, flat), ground_z) for f in FRONT_LEGS)
-        return BodyPose(x, y, yaw, front_z + standing_height())
-    nominal = leg_fk("fl", STANDING)[0]
-    feet_b = np.array([nominal * [1.0, s, 1.0] - [dx, 0.0, 0.0] for dx in (0.0, 2 * HIP_X) for s in (1.0, -1.0)])
-    z = np.array([foothold(stairs, p, yaw, ground_z)[2] for p in flat.to_odom(feet_b)])
-    front, hind = float(z[:2].mean()), float(z[2:].mean())
-    pitch = float(np.clip(-math.atan2(front - hind, 2 * HIP_X), -STANCE_MAX_PITCH_RAD, STANCE_MAX_PITCH_RAD))
-    return BodyPose(x, y, yaw, float(z.mean()) + standing_height(), pitch)
+        rest[:, 2] = np.maximum(rest[:, 2], terrain_zs(stairs, rest, ground_z) + FOOT_RADIUS_M)
+        return rest
+    f = footholds(stairs, rest, bodies[0].yaw, ground_z)  # every stance of a search faces one way
+    if any(b.yaw != bodies[0].yaw for b in bodies):
+        f = np.array([foothold(stairs, r, b.yaw, ground_z) for r, b in zip(rest, bodies)])
+    return np.column_stack([f[:, :2], f[:, 2] + FOOT_RADIUS_M])
 
 
 def stance_rest_foot(
     leg: str, body: BodyPose, stairs: Staircase | None, cfg: PlanningConfig, ground_z: float = 0.0
 ) -> FloatArray:
-    """Centre (odom) of ``leg``'s foot standing at ``body``: on its foothold, off the tread edges
-    (with ``cfg.stance_on_terrain``; else at its nominal spot, on the support below)."""
-    if not cfg.stance_on_terrain:
-        rest = rest_foot(leg, body)
-        rest[2] = max(rest[2], terrain_z(stairs, rest, ground_z) + FOOT_RADIUS_M)
-        return rest
-    f = foothold(stairs, rest_foot(leg, body), body.yaw, ground_z)
-    return np.array([f[0], f[1], f[2] + FOOT_RADIUS_M])
+    """Centre (odom) of ``leg``'s foot standing at ``body`` (:func:`stance_rest_feet`)."""
+    return stance_rest_feet(leg, [body], stairs, cfg, ground_z)[0]
 
 
 def stance_for(
@@ -266,19 +310,16 @@ def stance_for(
     d_end = min(primitive.length_m if d_max_m is None else d_max_m, d0_m + cfg.max_push_segment_m)
     mid = push_points(primitive, [(d0_m + d_end) / 2], cfg)[0, :2]
     ground = primitive.path[0].bottom_z
-    bodies: list[BodyPose] = []
     laterals = np.arange(-STANCE_LATERAL_RANGE_M, STANCE_LATERAL_RANGE_M + 0.001, STANCE_LATERAL_STEP_M)
-    for ahead, off in itertools.product(STANCE_AHEAD_OFFSETS_M, laterals):
-        xy = mid - (cfg.foot_ahead_m + ahead) * fwd + off * lat
-        bodies.append(stance_pose(stairs, float(xy[0]), float(xy[1]), yaw, ground, cfg))
+    xys = [mid - (cfg.foot_ahead_m + ahead) * fwd + off * lat for ahead, off in itertools.product(STANCE_AHEAD_OFFSETS_M, laterals)]
+    bodies = stance_poses(stairs, xys, yaw, ground, cfg)
     # one batched IK rejects the stances that cannot reach the pre-contact point, the push start
     # or the lifted rest foot, before the per-stance checks
     p0 = push_points(primitive, [d0_m], cfg)[0]
     key_pts = np.array([p0, p0 - cfg.standoff_m * _unit(primitive)])
     lift = np.array([0.0, 0.0, cfg.lift_m])
-    local = np.stack(
-        [b.to_body(np.vstack([key_pts, stance_rest_foot(leg, b, stairs, cfg, ground) + lift])) for b in bodies]
-    )
+    rests = stance_rest_feet(leg, bodies, stairs, cfg, ground)
+    local = np.stack([b.to_body(np.vstack([key_pts, r + lift])) for b, r in zip(bodies, rests)])
     _, m = leg_ik(leg, local.reshape(-1, 3))
     inward = cfg.max_inward_m + side(leg) * local.reshape(-1, 3)[:, 1]
     m = np.where(inward < 0, np.minimum(m, inward), m).reshape(len(bodies), 3)
@@ -292,10 +333,10 @@ def stance_for(
             f"no body pose gives the {leg} leg this push: the {what} stays out of "
             f"reach (best margin {m[k].min():+.3f} rad < {cfg.min_reach_margin_rad})"
         )
-    for body in (bodies[int(k)] for k in np.flatnonzero(feasible)):
-        if foothold_free is not None and not all(
-            foothold_free(stance_rest_foot(f, body, stairs, cfg, ground)) for f in FRONT_LEGS
-        ):
+    candidates = [bodies[int(k)] for k in np.flatnonzero(feasible)]
+    front_feet = np.stack([stance_rest_feet(f, candidates, stairs, cfg, ground) for f in FRONT_LEGS], axis=1)
+    for body, feet in zip(candidates, front_feet):
+        if foothold_free is not None and not all(foothold_free(f) for f in feet):
             continue
         if body_free is not None and not body_free(body):
             reasons.append("the body would touch an object or a wall")

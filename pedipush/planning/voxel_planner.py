@@ -62,7 +62,15 @@ class AStarVoxelPlanner(PlannerBase):
         voxel: float,
     ) -> FreePath | None:
         c = self.cfg
-        grid = build_grid(checker, lo, hi, voxel, c.margin_m, reach=lambda pts: self.reach_table(leg).ok(body, pts))
+        table = self.reach_table(leg)
+
+        def reach(pts: FloatArray) -> np.ndarray:
+            ok = np.asarray(table.ok(body, pts))
+            if c.stance_on_terrain and ok.any():
+                ok[ok] = self.shin_ok(leg, body, pts[ok], checker)
+            return ok
+
+        grid = build_grid(checker, lo, hi, voxel, c.margin_m, reach=reach)
         s = snap(grid, a, checker, c.margin_m, 2) or snap(grid, a, checker, c.margin_m)
         g = snap(grid, b, checker, c.margin_m, 2) or snap(grid, b, checker, c.margin_m)
         if s is None or g is None:
