@@ -82,6 +82,8 @@ class TaskPlanExecutor:
         self.climbed = False
         self.failure = ""
         self._queue: list[PushTask] = []
+        self._planned: PushTask | None = None  # the current task as the plan gave it (before a switch)
+        self._deferred: set[int] = set()  # objects whose task already waited once for the others
         self._rec: TaskRecord | None = None
         self._prim: MovablePrimitive | None = None
         self._seg: SegmentPlan | None = None
@@ -258,6 +260,7 @@ class TaskPlanExecutor:
             self._go(Phase.CLIMB, f"plan complete; climbing the cleared stairs via {route}")
             return
         task = self._queue.pop(0)
+        self._planned = task
         self._rec = TaskRecord(task)
         self.records.append(self._rec)
         if task.object_id not in self.world:
@@ -283,7 +286,7 @@ class TaskPlanExecutor:
                 self.world, self._rec.task.object_id, self._prim, pushed, self._prim.length_m
             )
         except PlanningError as e:
-            if not self._switch_direction(str(e)):
+            if not self._switch_direction(str(e)) and not self._defer(str(e)):
                 self._fail_task_safely(f"no foot path: {e}")
             return
         pose = self._seg.body_pose
@@ -313,6 +316,25 @@ class TaskPlanExecutor:
         self._go(
             Phase.PLAN_SEGMENT,
             f"no foot path for the push {old} ({why}); trying push {other.value}, {prim.length_m:.2f} m primitive",
+        )
+        return True
+
+    def _defer(self, why: str) -> bool:
+        """Before its first push, a task that no foot path serves in either direction waits, once,
+        behind the other tasks: their pushes may free its footholds or its push face (a neighbour
+        pressed against it, an object on the tread below). True when it was put back in the queue."""
+        assert self._rec is not None and self._planned is not None
+        rec = self._rec
+        oid = rec.task.object_id
+        if rec.pushes or rec.task.explicit or not self._queue or oid in self._deferred:
+            return False
+        self._deferred.add(oid)
+        self.records.remove(rec)  # it gets its record when its turn comes again
+        self._queue.append(self._planned)
+        self._rec = None
+        self._go(
+            Phase.NEXT_TASK,
+            f"no foot path for object {oid} now ({why}); it waits behind {len(self._queue) - 1} other task(s)",
         )
         return True
 
@@ -592,6 +614,7 @@ PHASES: Mapping[Phase, PhaseRow] = {
     Phase.PLAN_SEGMENT: PhaseRow(TaskPlanExecutor._on_plan_segment, {
         Phase.ALIGN: "leg, stance and foot paths planned; walking to the stance",
         Phase.PLAN_SEGMENT: "no foot path before the first push: trying the other direction",
+        Phase.NEXT_TASK: "no foot path either way before the first push: the task waits, once, behind the others",
         Phase.STAND_DOWN: "no foot path: the task fails on four legs", **ABORT}),
     Phase.ALIGN: PhaseRow(TaskPlanExecutor._on_align, {
         Phase.TRIPOD_ENTER: "at the stance",

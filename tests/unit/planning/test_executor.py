@@ -125,11 +125,13 @@ class Planner:
         )
 
 
-def world_with_box(y: float = 0.0) -> tuple[WorldModel, int]:
-    w = WorldModel()
-    w.set_staircase(Staircase(1, np.array([1.0, 0.0, 0.0]), 0.0, 0.17, 0.3, 1.2, 4))
-    box = OrientedBox(np.array([1.15, y, 0.27]), np.array([0.2, 0.25, 0.2]), 0.0)
-    oid = w.add_object(box, np.zeros((0, 3)), 0.0, step_index=1).id
+def world_with_box(y: float = 0.0, world: WorldModel | None = None, step: int = 1) -> tuple[WorldModel, int]:
+    """A 0.2 × 0.25 × 0.2 m box in the middle of tread ``step`` (added to ``world`` when given)."""
+    w = world or WorldModel()
+    if world is None:
+        w.set_staircase(Staircase(1, np.array([1.0, 0.0, 0.0]), 0.0, 0.17, 0.3, 1.2, 4))
+    box = OrientedBox(np.array([1.15 + 0.3 * (step - 1), y, 0.1 + 0.17 * step]), np.array([0.2, 0.25, 0.2]), 0.0)
+    oid = w.add_object(box, np.zeros((0, 3)), 0.0, step_index=step).id
     prims = []
     for d, s in ((PushDirection.LEFT, 1.0), (PushDirection.RIGHT, -1.0)):
         v = np.array([0.0, s, 0.0])
@@ -324,6 +326,46 @@ def test_push_without_foot_path_turns_to_the_other_primitive() -> None:
     ex2, _ = make(w2, tr2, Planner(fail_direction=planned), plan=f"{oid2}:{planned.value}")
     run(ex2, tr2)
     assert not ex2.records[0].switched and ex2.records[0].outcome is TaskOutcome.NOT_CLEARED
+
+
+class BlockedUntilPushed(Planner):
+    """No foot path for ``blocked`` until another object has had a push planned (a neighbour on
+    its footholds that the other task moves away)."""
+
+    def __init__(self, blocked: int) -> None:
+        super().__init__()
+        self.blocked, self.others, self.refused = blocked, 0, 0
+
+    def plan_segment(
+        self, world: WorldModel, object_id: int, primitive: MovablePrimitive, pushed_m: float, target_m: float
+    ) -> SegmentPlan:
+        if object_id == self.blocked and not self.others:
+            self.refused += 1
+            raise PlanningError("every stance's footholds are blocked")
+        self.others += object_id != self.blocked
+        return super().plan_segment(world, object_id, primitive, pushed_m, target_m)
+
+
+def test_task_without_foot_path_waits_once_behind_the_others() -> None:
+    """Before its first push, a task no foot path serves in either direction goes to the back of
+    the queue, once; after the other task's push it is planned again and succeeds. A task that is
+    still blocked then (or has no task behind it) fails as before."""
+    w, first = world_with_box(0.05)
+    _, second = world_with_box(-0.05, world=w, step=2)
+    tr = ScriptedTracker(w, [1.0])
+    planner = BlockedUntilPushed(first)
+    ex, _ = make(w, tr, planner)
+    run(ex, tr, max_ticks=8000)
+    assert [r.task.object_id for r in ex.records] == [second, first]
+    assert all(r.outcome is TaskOutcome.CLEARED for r in ex.records)
+    assert planner.refused == 2  # both directions tried once before it waited
+    assert any(f"object {first} now" in t.reason and "waits behind 1" in t.reason for t in ex.transitions)
+    # alone in the queue there is nothing to wait for: the task fails on four legs
+    w1, oid = world_with_box(0.05)
+    tr1 = ScriptedTracker(w1, [1.0])
+    ex1, _ = make(w1, tr1, BlockedUntilPushed(oid))
+    run(ex1, tr1)
+    assert ex1.records[0].outcome is TaskOutcome.NOT_CLEARED and not any("waits" in t.reason for t in ex1.transitions)
 
 
 def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:
