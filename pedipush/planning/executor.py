@@ -17,6 +17,7 @@ from pedipush.planning.executor_motion import (
     step_back_pose,
 )
 from pedipush.planning.executor_ports import (
+    Carried,
     ControlFeedback,
     ControlMode,
     ControlRequest,
@@ -84,6 +85,8 @@ class TaskPlanExecutor:
         self._queue: list[PushTask] = []
         self._planned: PushTask | None = None  # the current task as the plan gave it (before a switch)
         self._deferred: set[int] = set()  # objects whose task already waited once for the others
+        self._carried: tuple[Carried, ...] = ()  # chain push: the neighbours the push moves along
+        self._carrying: tuple[Carried, ...] = ()  # those in the tracker's push now
         self._rec: TaskRecord | None = None
         self._prim: MovablePrimitive | None = None
         self._seg: SegmentPlan | None = None
@@ -261,12 +264,16 @@ class TaskPlanExecutor:
             return
         task = self._queue.pop(0)
         self._planned = task
+        self._carried = ()
         self._rec = TaskRecord(task)
         self.records.append(self._rec)
         if task.object_id not in self.world:
             self._finish_task(TaskOutcome.LOST, "object no longer in the world model")
             return
         obj = self.world.get(task.object_id)
+        if obj.status is ObjectStatus.OFF_STAIRCASE:
+            self._finish_task(TaskOutcome.CLEARED, "already off the staircase (carried off by another push)")
+            return
         prim = obj.primitive(task.direction)
         if obj.movability is Movability.STATIC or prim is None:
             self._finish_task(
@@ -283,10 +290,11 @@ class TaskPlanExecutor:
         pushed = max(0.0, self._progress_m())
         try:
             self._seg = self.planner.plan_segment(
-                self.world, self._rec.task.object_id, self._prim, pushed, self._prim.length_m
+                self.world, self._rec.task.object_id, self._prim, pushed, self._prim.length_m, self._rec.carried
             )
         except PlanningError as e:
-            if not self._switch_direction(str(e)) and not self._defer(str(e)):
+            why = str(e)
+            if not (self._switch_direction(why) or self._chain(why) or self._defer(why)):
                 self._fail_task_safely(f"no foot path: {e}")
             return
         pose = self._seg.body_pose
@@ -316,6 +324,28 @@ class TaskPlanExecutor:
         self._go(
             Phase.PLAN_SEGMENT,
             f"no foot path for the push {old} ({why}); trying push {other.value}, {prim.length_m:.2f} m primitive",
+        )
+        return True
+
+    def _chain(self, why: str) -> bool:
+        """Before its first push, a task whose object has neighbours pressed against it (no room for
+        the foot between them) pushes it from its free face and carries them off an open side
+        (planner's ``chain_push``); True when it does."""
+        assert self._rec is not None
+        rec = self._rec
+        if rec.pushes or rec.carried or rec.task.explicit:
+            return False
+        chain = self.planner.chain_push(self.world, rec.task.object_id)
+        if chain is None:
+            return False
+        old = rec.task.direction.value
+        rec.task = replace(rec.task, direction=chain.direction, reason=f"chain push: push {old} had no foot path")
+        rec.carried = chain.carried_ids
+        self._prim, self._carried = chain.primitive, chain.carried
+        self._go(
+            Phase.PLAN_SEGMENT,
+            f"no foot path ({why}); chain push {chain.direction.value}, {chain.primitive.length_m:.2f} m, "
+            f"carrying object(s) {', '.join(map(str, rec.carried))} off the staircase",
         )
         return True
 
@@ -362,6 +392,15 @@ class TaskPlanExecutor:
             self._rec.pushes += 1
             self._box_at_push = self.world.get(self._rec.task.object_id).box
             self.tracker.begin_push(self._rec.task.object_id, self._prim)
+            self._carrying = tuple(
+                c
+                for c in self._carried
+                if c.object_id in self.world
+                and self.world.get(c.object_id).status is not ObjectStatus.OFF_STAIRCASE
+                and self.world.get(c.object_id).movability is not Movability.STATIC
+            )
+            for c in self._carrying:
+                self.tracker.begin_push(c.object_id, c.primitive)
             self._push.reset(self.feedback.tilt_deg)
             self._go(Phase.PUSH, f"at the primitive start; push attempt {self._rec.pushes}")
 
@@ -376,6 +415,8 @@ class TaskPlanExecutor:
         self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, target)
         if fb.in_contact and fb.foot_position is not None:
             self.tracker.contact(oid, fb.foot_position)
+            for c in self._carrying:  # pushed by the face in front of it once the gaps are closed
+                self.tracker.contact(c.object_id, fb.foot_position + c.primitive.direction_vec * c.lead_m)
             force, limit = self._push_force(fb)
             testing = self._moved_in_task_m() < self.settings.partial_push_thresh_m  # not given way yet
             self._push.update(self._now, fb.foot_position, force, limit, fb.tilt_deg, ramp=testing)
@@ -397,6 +438,7 @@ class TaskPlanExecutor:
                         f"push stalled {at} after moving the object {moved:.2f} m: blocked, not immovable",
                     )
                     return
+                self._end_carried()
                 self.tracker.end_push(oid)
                 self.tracker.mark_static(oid, f"push stalled in contact for {self.settings.stall_window_s:.1f} s {at}")
                 self._rec.outcome = TaskOutcome.MARKED_STATIC
@@ -465,9 +507,15 @@ class TaskPlanExecutor:
             return planned
         return fallback_retreat(foot, planned.points[-1], self._prim.direction_vec)
 
+    def _end_carried(self) -> None:
+        for c in self._carrying:
+            self.tracker.end_push(c.object_id)
+        self._carrying = ()
+
     def _end_push(self) -> None:
         assert self._rec is not None
         oid = self._rec.task.object_id
+        self._end_carried()
         self.tracker.end_push(oid)
         obj = self.world.get(oid)
         self._predicted_center = np.array((obj.predicted_box or obj.box).center)
@@ -608,12 +656,13 @@ PHASES: Mapping[Phase, PhaseRow] = {
         Phase.NEXT_TASK: "task plan built from the world model", **ABORT}),
     Phase.NEXT_TASK: PhaseRow(TaskPlanExecutor._on_next_task, {
         Phase.PLAN_SEGMENT: "the next task's object has a primitive in the task's direction",
-        Phase.NEXT_TASK: "the object is lost, static or has no such primitive",
+        Phase.NEXT_TASK: "the object is lost, static, already off the staircase or has no such primitive",
         Phase.CLIMB: "all tasks done; the cleared corridor leads up the stairs",
         Phase.DONE: "all tasks done; no climb (disabled, or no corridor wide enough)", **ABORT}),
     Phase.PLAN_SEGMENT: PhaseRow(TaskPlanExecutor._on_plan_segment, {
         Phase.ALIGN: "leg, stance and foot paths planned; walking to the stance",
-        Phase.PLAN_SEGMENT: "no foot path before the first push: trying the other direction",
+        Phase.PLAN_SEGMENT: "no foot path before the first push: trying the other direction, or a chain "
+                            "push that carries the neighbours pressed against the object",
         Phase.NEXT_TASK: "no foot path either way before the first push: the task waits, once, behind the others",
         Phase.STAND_DOWN: "no foot path: the task fails on four legs", **ABORT}),
     Phase.ALIGN: PhaseRow(TaskPlanExecutor._on_align, {

@@ -11,7 +11,7 @@ import numpy as np
 from hal.types import WalkGoal, WalkState, WalkStatus
 from pedipush.world.geometry import SE2, FloatArray
 from pedipush.world.model import WorldModel
-from pedipush.world.objects import MovablePrimitive
+from pedipush.world.objects import MovablePrimitive, PushDirection
 
 
 class ControlMode(str, enum.Enum):
@@ -83,15 +83,50 @@ class SegmentPlan:
     notes: tuple[str, ...] = field(default_factory=tuple)
 
 
+@dataclass(frozen=True)
+class Carried:
+    """A neighbour pushed along in a chain push: its own primitive to the edge, and how far in
+    front of the pushing foot the face that pushes it lies (the extents of the objects between
+    them, gaps closed)."""
+
+    object_id: int
+    primitive: MovablePrimitive
+    lead_m: float
+
+
+@dataclass(frozen=True)
+class ChainPush:
+    """Push an object from its free face and carry the neighbours in front of it off an open side."""
+
+    direction: PushDirection
+    primitive: MovablePrimitive  # the pushed object's, past the carried neighbours
+    carried: tuple[Carried, ...]
+
+    @property
+    def carried_ids(self) -> tuple[int, ...]:
+        return tuple(c.object_id for c in self.carried)
+
+
 class PlanningError(RuntimeError):
     """No feasible foot path or stance for a push segment (the message says why)."""
 
 
 class SegmentPlanner(Protocol):
     def plan_segment(
-        self, world: WorldModel, object_id: int, primitive: MovablePrimitive, pushed_m: float, target_m: float
+        self,
+        world: WorldModel,
+        object_id: int,
+        primitive: MovablePrimitive,
+        pushed_m: float,
+        target_m: float,
+        carried: tuple[int, ...] = (),
     ) -> SegmentPlan:
-        """Plan the next push segment starting ``pushed_m`` along ``primitive`` toward ``target_m``."""
+        """Plan the next push segment starting ``pushed_m`` along ``primitive`` toward ``target_m``;
+        the ``carried`` objects move with the pushed one (a chain push): no obstacle to the foot."""
+        ...
+
+    def chain_push(self, world: WorldModel, object_id: int) -> ChainPush | None:
+        """A push of ``object_id`` that carries the neighbours pressed against it off an open side."""
         ...
 
 

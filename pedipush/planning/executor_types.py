@@ -43,6 +43,7 @@ class TaskRecord:
     pushes: int = 0
     retries: int = 0
     switched: bool = False  # the planned direction had no foot path; the other one was taken
+    carried: tuple[int, ...] = ()  # a chain push: the neighbours pushed off the staircase with it
     extensions: int = 0  # pushes on past the primitive's end when a newer view had more room
     prediction_errors_m: list[float] = field(default_factory=list)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pedipush.planning import executor_ports as ports
+from pedipush.planning.chain import chain_push
 from pedipush.planning.foot_path import PlannerBase, PlanningError, PlanningWorld
 from pedipush.planning.settings import PlanningConfig
 from pedipush.planning.stance import body_clear_of, choose_stance
@@ -34,9 +35,17 @@ class ExecutorSegmentPlanner:
         self.planner = planner or make_planner(cfg)
 
     def plan_segment(
-        self, world: WorldModel, object_id: int, primitive: MovablePrimitive, pushed_m: float, target_m: float
+        self,
+        world: WorldModel,
+        object_id: int,
+        primitive: MovablePrimitive,
+        pushed_m: float,
+        target_m: float,
+        carried: tuple[int, ...] = (),
     ) -> ports.SegmentPlan:
         pw = PlanningWorld.from_world_model(world)
+        if carried:  # they move ahead of the pushed object: the foot never meets them where they are
+            pw = PlanningWorld(pw.staircase, {i: b for i, b in pw.boxes.items() if i not in carried}, pw.ground_z)
         try:
             obstacles = [o.box for o in world.objects()]  # the body must not touch any (the target included)
             seg = choose_stance(
@@ -65,3 +74,6 @@ class ExecutorSegmentPlanner:
                 f"{plan.min_clearance_m * 1e3:.0f} mm, reach margin {plan.reach_margin_rad:.2f} rad",
             ),
         )
+
+    def chain_push(self, world: WorldModel, object_id: int) -> ports.ChainPush | None:
+        return chain_push(world, object_id)

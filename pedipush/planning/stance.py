@@ -218,7 +218,7 @@ def footholds(stairs: Staircase | None, xy: npt.ArrayLike, yaw: float, ground_z:
     probes = np.array([0.0, -EDGE_MARGIN_M, EDGE_MARGIN_M])
     q = p[:, None, None, :] + (shifts[None, :, None, None] + probes[None, None, :, None]) * u  # (N, S, 3, 2)
     h = terrain_zs(stairs, q, ground_z)  # (N, S, 3)
-    flat = (np.abs(h[..., 1:] - h[..., :1]) < FLAT_SUPPORT_M).all(axis=2)  # (N, S)
+    flat = np.asarray((np.abs(h[..., 1:] - h[..., :1]) < FLAT_SUPPORT_M).all(axis=2))  # (N, S)
     k = np.argmax(flat, axis=1)
     found = flat[np.arange(len(p)), k]
     out = np.column_stack([q[np.arange(len(p)), k, 0], h[np.arange(len(p)), k, 0]])
@@ -244,7 +244,9 @@ def stance_poses(
     if not cfg.stance_on_terrain:
         front = np.array([leg_fk(f, STANDING)[0][:2] for f in FRONT_LEGS]) @ rot.T  # (2, 2)
         z = terrain_zs(stairs, xy[:, None, :] + front[None], ground_z).max(axis=1)
-        return [BodyPose(float(x), float(y), yaw, float(h) + standing_height()) for (x, y), h in zip(xy, z)]
+        return [
+            BodyPose(float(x), float(y), yaw, float(h) + standing_height()) for (x, y), h in zip(xy, z, strict=True)
+        ]
     nominal = leg_fk("fl", STANDING)[0]
     feet_b = np.array([nominal * [1.0, s, 1.0] - [dx, 0.0, 0.0] for dx in (0.0, 2 * HIP_X) for s in (1.0, -1.0)])
     feet = xy[:, None, :] + (feet_b[:, :2] @ rot.T)[None]  # (B, 4, 2): fl, fr, hl, hr laid out flat
@@ -252,7 +254,9 @@ def stance_poses(
     front, hind = z[:, :2].mean(axis=1), z[:, 2:].mean(axis=1)
     pitch = np.clip(-np.arctan2(front - hind, 2 * HIP_X), -STANCE_MAX_PITCH_RAD, STANCE_MAX_PITCH_RAD)
     height = z.mean(axis=1) + standing_height()
-    return [BodyPose(float(x), float(y), yaw, float(h), float(p)) for (x, y), h, p in zip(xy, height, pitch)]
+    return [
+        BodyPose(float(x), float(y), yaw, float(h), float(p)) for (x, y), h, p in zip(xy, height, pitch, strict=True)
+    ]
 
 
 def stance_pose(
@@ -275,7 +279,7 @@ def stance_rest_feet(
         return rest
     f = footholds(stairs, rest, bodies[0].yaw, ground_z)  # every stance of a search faces one way
     if any(b.yaw != bodies[0].yaw for b in bodies):
-        f = np.array([foothold(stairs, r, b.yaw, ground_z) for r, b in zip(rest, bodies)])
+        f = np.array([foothold(stairs, r, b.yaw, ground_z) for r, b in zip(rest, bodies, strict=True)])
     return np.column_stack([f[:, :2], f[:, 2] + FOOT_RADIUS_M])
 
 
@@ -311,7 +315,10 @@ def stance_for(
     mid = push_points(primitive, [(d0_m + d_end) / 2], cfg)[0, :2]
     ground = primitive.path[0].bottom_z
     laterals = np.arange(-STANCE_LATERAL_RANGE_M, STANCE_LATERAL_RANGE_M + 0.001, STANCE_LATERAL_STEP_M)
-    xys = [mid - (cfg.foot_ahead_m + ahead) * fwd + off * lat for ahead, off in itertools.product(STANCE_AHEAD_OFFSETS_M, laterals)]
+    xys = [
+        mid - (cfg.foot_ahead_m + ahead) * fwd + off * lat
+        for ahead, off in itertools.product(STANCE_AHEAD_OFFSETS_M, laterals)
+    ]
     bodies = stance_poses(stairs, xys, yaw, ground, cfg)
     # one batched IK rejects the stances that cannot reach the pre-contact point, the push start
     # or the lifted rest foot, before the per-stance checks
@@ -319,7 +326,7 @@ def stance_for(
     key_pts = np.array([p0, p0 - cfg.standoff_m * _unit(primitive)])
     lift = np.array([0.0, 0.0, cfg.lift_m])
     rests = stance_rest_feet(leg, bodies, stairs, cfg, ground)
-    local = np.stack([b.to_body(np.vstack([key_pts, r + lift])) for b, r in zip(bodies, rests)])
+    local = np.stack([b.to_body(np.vstack([key_pts, r + lift])) for b, r in zip(bodies, rests, strict=True)])
     _, m = leg_ik(leg, local.reshape(-1, 3))
     inward = cfg.max_inward_m + side(leg) * local.reshape(-1, 3)[:, 1]
     m = np.where(inward < 0, np.minimum(m, inward), m).reshape(len(bodies), 3)
@@ -335,7 +342,7 @@ def stance_for(
         )
     candidates = [bodies[int(k)] for k in np.flatnonzero(feasible)]
     front_feet = np.stack([stance_rest_feet(f, candidates, stairs, cfg, ground) for f in FRONT_LEGS], axis=1)
-    for body, feet in zip(candidates, front_feet):
+    for body, feet in zip(candidates, front_feet, strict=True):
         if foothold_free is not None and not all(foothold_free(f) for f in feet):
             continue
         if body_free is not None and not body_free(body):

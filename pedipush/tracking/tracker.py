@@ -69,6 +69,38 @@ def _fragment(det: OrientedBox, tracked: OrientedBox) -> bool:
     return float(det.size[0] * det.size[1]) < FRAGMENT_AREA * float(tracked.size[0] * tracked.size[1])
 
 
+#: a detection holding at least this share of the footprints of two or more tracked objects is
+#: their clusters merged into one (objects a few cm apart: DBSCAN bridges the gap)
+MERGED_COVER = 0.6
+#: ... unless those objects' footprints overlap each other by this share (one is a piece of the other)
+SPLIT_MAX_OVERLAP = 0.3
+#: a split part with fewer points than this is dropped (a sliver of the neighbour's cloud)
+MIN_SPLIT_POINTS = 30
+
+
+def _rect(box: OrientedBox, stairs: Staircase | None) -> FloatArray:
+    """(x_lo, y_lo, x_hi, y_hi) of the box's footprint in the stair frame (odom without stairs)."""
+    fp = box.footprint()
+    if stairs is not None:
+        fp = stairs.to_stair(np.column_stack([fp, np.zeros(4)]))[:, :2]
+    return np.array([fp[:, 0].min(), fp[:, 1].min(), fp[:, 0].max(), fp[:, 1].max()])
+
+
+def _cover(inner: FloatArray, outer: FloatArray) -> float:
+    """Share of rectangle ``inner``'s area inside rectangle ``outer``."""
+    w = max(0.0, min(inner[2], outer[2]) - max(inner[0], outer[0]))
+    h = max(0.0, min(inner[3], outer[3]) - max(inner[1], outer[1]))
+    area = (inner[2] - inner[0]) * (inner[3] - inner[1])
+    return float(w * h / area) if area > 0 else 0.0
+
+
+def _rect_distance(xy: FloatArray, rect: FloatArray) -> FloatArray:
+    """Distance (N,) of stair-frame points (N, 2) to a rectangle (0 inside)."""
+    dx = np.maximum(np.maximum(rect[0] - xy[:, 0], xy[:, 0] - rect[2]), 0.0)
+    dy = np.maximum(np.maximum(rect[1] - xy[:, 1], xy[:, 1] - rect[3]), 0.0)
+    return np.asarray(np.hypot(dx, dy))
+
+
 @dataclass
 class _Track:
     filter: ObjectFilter
@@ -240,6 +272,7 @@ class Tracker:
         for t in tracks:
             t.filter.predict()
         targets = [o.predicted_box or o.box for o in objs]
+        detections = self._split_merged(detections, targets)
         gates = [
             GateTarget(t.filter.mean, t.filter.covariance)
             if self.cfg.gate_enabled and (t.pending is not None or t.push is not None)
@@ -265,6 +298,36 @@ class Tracker:
         for ti in a.unmatched_targets:
             self._missed(objs[ti], tracks[ti], targets[ti], sensor_pose, rep)
         return rep.freeze(stamp_s)
+
+    def _split_merged(self, detections: Sequence[Detection], targets: Sequence[OrientedBox]) -> list[Detection]:
+        """A detection that holds most of the footprints of two or more tracked objects is their
+        clusters merged (objects a few cm apart): its points go to the nearest tracked box, and
+        each part becomes a detection of its own. Kept whole, the merged box would replace one
+        object's model (a box grown over both) and leave the other unseen, then lost."""
+        s = self._stairs()
+        rects = [_rect(b, s) for b in targets]
+        out: list[Detection] = []
+        for det in detections:
+            outer = _rect(det.box, s)
+            inside = [i for i, r in enumerate(rects) if _cover(r, outer) >= MERGED_COVER]
+            side_by_side = all(_cover(rects[i], rects[j]) < SPLIT_MAX_OVERLAP for i in inside for j in inside if i != j)
+            if len(inside) < 2 or not side_by_side:  # one inside the other: a fragment, not a neighbour
+                out.append(det)
+                continue
+            xy = det.points[:, :2] if s is None else s.to_stair(det.points)[:, :2]
+            nearest = np.argmin(np.stack([_rect_distance(xy, rects[i]) for i in inside]), axis=0)
+            parts = [det.points[nearest == k] for k in range(len(inside))]
+            kept = [p for p in parts if len(p) >= MIN_SPLIT_POINTS]
+            log.debug(
+                "cluster %s split into %d parts over objects %s",
+                np.round(det.box.center, 2).tolist(),
+                len(kept),
+                inside,
+            )
+            for pts in kept:
+                box, _, _ = stair_aligned_box(pts, s, self.world.ground_z, yaw=det.box.yaw)
+                out.append(Detection(box, pts))  # its primitives were the merged box's: the object keeps its own
+        return out
 
     def _visual_update(
         self, obj: TrackedObject, t: _Track, target: OrientedBox, det: Detection, how: str, stamp_s: float, rep: _Report

@@ -101,13 +101,23 @@ def test_wilson_interval_matches_the_textbook_values() -> None:
         (dict(outcome="lost", executor_outcome="lost", final_tracking_error_m=None), {}, "tracking lost after push"),
         (dict(outcome="lost", executor_outcome="cleared", final_tracking_error_m=0.3), {}, "box grew / wrong size"),
         (
-            dict(outcome="lost", executor_outcome="not_cleared", final_tracking_error_m=0.02, executor_reason="no foot path: x"),
+            dict(
+                outcome="lost",
+                executor_outcome="not_cleared",
+                final_tracking_error_m=0.02,
+                executor_reason="no foot path: x",
+            ),
             {},
             "planner: no stance / no foot path",
         ),
         (dict(outcome="lost", executor_outcome="cleared", final_tracking_error_m=0.02), {}, "tracking lost after push"),
         (
-            dict(outcome="lost", executor_outcome="not_cleared", final_tracking_error_m=0.3, executor_reason="the robot fell"),
+            dict(
+                outcome="lost",
+                executor_outcome="not_cleared",
+                final_tracking_error_m=0.3,
+                executor_reason="the robot fell",
+            ),
             {"falls": 1, "failure": "the robot fell"},
             "fell",
         ),

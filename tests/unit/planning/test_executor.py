@@ -106,7 +106,13 @@ class Planner:
         self.calls = 0
 
     def plan_segment(
-        self, world: WorldModel, object_id: int, primitive: MovablePrimitive, pushed_m: float, target_m: float
+        self,
+        world: WorldModel,
+        object_id: int,
+        primitive: MovablePrimitive,
+        pushed_m: float,
+        target_m: float,
+        carried: tuple[int, ...] = (),
     ) -> SegmentPlan:
         self.calls += 1
         if self.fail or primitive.direction is self.fail_direction:
@@ -123,6 +129,9 @@ class Planner:
             line(a, b, 2.0),
             line(b, rest, 0.5),
         )
+
+    def chain_push(self, world: WorldModel, object_id: int) -> None:
+        return None
 
 
 def world_with_box(y: float = 0.0, world: WorldModel | None = None, step: int = 1) -> tuple[WorldModel, int]:
@@ -337,7 +346,13 @@ class BlockedUntilPushed(Planner):
         self.blocked, self.others, self.refused = blocked, 0, 0
 
     def plan_segment(
-        self, world: WorldModel, object_id: int, primitive: MovablePrimitive, pushed_m: float, target_m: float
+        self,
+        world: WorldModel,
+        object_id: int,
+        primitive: MovablePrimitive,
+        pushed_m: float,
+        target_m: float,
+        carried: tuple[int, ...] = (),
     ) -> SegmentPlan:
         if object_id == self.blocked and not self.others:
             self.refused += 1
