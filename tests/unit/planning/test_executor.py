@@ -13,6 +13,8 @@ from hal.types import WalkState, WalkStatus
 from pedipush.planning.executor import PHASES, Phase, TaskOutcome, TaskPlanExecutor
 from pedipush.planning.executor_motion import fallback_retreat
 from pedipush.planning.executor_ports import (
+    Carried,
+    ChainPush,
     ControlFeedback,
     ControlMode,
     FootTrajectory,
@@ -381,6 +383,87 @@ def test_task_without_foot_path_waits_once_behind_the_others() -> None:
     ex1, _ = make(w1, tr1, BlockedUntilPushed(oid))
     run(ex1, tr1)
     assert ex1.records[0].outcome is TaskOutcome.NOT_CLEARED and not any("waits" in t.reason for t in ex1.transitions)
+
+
+class ChainTracker(ScriptedTracker):
+    """Moves the pushed box as before and records what the executor tells it about carried ones."""
+
+    def __init__(self, world: WorldModel, target: int) -> None:
+        super().__init__(world, [1.0])
+        self.target = target
+        self.carried: dict[int, list[tuple[str, np.ndarray | None]]] = {}
+
+    def begin_push(self, object_id: int, primitive: MovablePrimitive) -> None:
+        if object_id == self.target:
+            return super().begin_push(object_id, primitive)
+        self.carried.setdefault(object_id, []).append(("begin", None))
+
+    def contact(self, object_id: int, foot_position: np.ndarray) -> None:
+        if object_id == self.target:
+            return super().contact(object_id, foot_position)
+        self.carried[object_id].append(("contact", np.array(foot_position)))
+
+    def end_push(self, object_id: int) -> None:
+        if object_id == self.target:
+            return super().end_push(object_id)
+        self.carried[object_id].append(("end", None))
+
+
+class ChainPlanner(Planner):
+    """No foot path for ``target`` unless the push carries ``neighbour`` (a chain push to the left)."""
+
+    def __init__(self, world: WorldModel, target: int, neighbour: int) -> None:
+        super().__init__()
+        t = world.get(target)
+        prim = t.primitive(PushDirection.LEFT)
+        assert prim is not None
+        n = world.get(neighbour)
+        own = n.primitive(PushDirection.LEFT)
+        assert own is not None
+        self.chain = ChainPush(PushDirection.LEFT, prim, (Carried(neighbour, own, 0.25),))
+        self.target, self.planned_carried = target, []
+
+    def plan_segment(
+        self,
+        world: WorldModel,
+        object_id: int,
+        primitive: MovablePrimitive,
+        pushed_m: float,
+        target_m: float,
+        carried: tuple[int, ...] = (),
+    ) -> SegmentPlan:
+        if object_id == self.target:
+            self.planned_carried.append(carried)
+            if not carried:
+                raise PlanningError("engage would penetrate object2 by 50 mm")
+        return super().plan_segment(world, object_id, primitive, pushed_m, target_m, carried)
+
+    def chain_push(self, world: WorldModel, object_id: int) -> ChainPush | None:
+        return self.chain if object_id == self.target else None
+
+
+def test_a_push_face_pressed_against_a_neighbour_becomes_a_chain_push() -> None:
+    """No foot path either way: the planner's chain push carries the neighbour; every segment is
+    planned with it out of the foot's way, and the tracker hears of its push, fed the pushing face
+    (foot + the pushed object's extent) while the foot is in contact."""
+    w, target = world_with_box(0.05)
+    _, neighbour = world_with_box(0.33, world=w, step=1)
+    tr = ChainTracker(w, target)
+    planner = ChainPlanner(w, target, neighbour)
+    ex, _ = make(w, tr, planner)
+    run(ex, tr, max_ticks=8000)
+    rec = next(r for r in ex.records if r.task.object_id == target)
+    assert rec.carried == (neighbour,) and rec.task.direction is PushDirection.LEFT
+    assert planner.planned_carried[-1] == (neighbour,)
+    assert any("chain push left" in t.reason for t in ex.transitions)
+    calls = tr.carried[neighbour]
+    assert calls[0][0] == "begin" and calls[-1][0] == "end"
+    feet = np.array([f for what, f in calls if what == "contact"])
+    assert tr.prim is not None and len(feet)
+    # the pushing face: 0.25 m (the carried lead) in front of the foot, which starts 5 cm behind
+    # the contact point (the fake planner's pre-contact gap) and ends past it
+    ahead = (feet - tr.prim.contact_at(0.0)) @ tr.prim.direction_vec
+    assert ahead.min() == pytest.approx(0.25 - 0.05) and ahead.max() > 0.25
 
 
 def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:

@@ -147,3 +147,26 @@ def test_piece_split_off_an_object_is_not_a_new_object() -> None:
     dets = [detect(box_at(0.0), pose, seed=7), Detection(stair_aligned_box(piece, STAIRS)[0], piece)]
     rep = tr.update(dets, 1.0, pose)
     assert not rep.created and len(tr.world.objects()) == 1
+
+
+def test_two_neighbours_merged_into_one_cluster_keep_their_own_boxes() -> None:
+    """Two boxes 3 cm apart, seen apart first, then as one cluster (DBSCAN bridges the gap): the
+    merged cluster is split between them; neither box grows over both, neither goes unseen."""
+    pose = sensor_pose()
+    w = world()
+    tr = Tracker(w, TrackingConfig(lost_after_frames=N), CAMERA)
+    left, right = box_at(0.115), box_at(-0.115)  # 0.2 m wide: 3 cm between them
+    for k in range(2):
+        tr.update([detect(left, pose, seed=k), detect(right, pose, seed=10 + k)], 0.1 * k, pose)
+    a, b = (o.id for o in sorted(w.objects(), key=lambda o: -o.box.center[1]))
+    sizes = {o.id: o.box.size.copy() for o in w.objects()}
+    for k in range(N + 1):
+        both = np.vstack([detect(left, pose, seed=20 + k).points, detect(right, pose, seed=40 + k).points])
+        rep = tr.update([Detection(stair_aligned_box(both, STAIRS)[0], both)], 1.0 + 0.1 * k, pose)
+        assert not rep.created and not rep.lost
+        assert {oid for oid, _ in rep.matched} == {a, b}
+    for oid, box in ((a, left), (b, right)):
+        obj = w.get(oid)
+        assert obj.status is ObjectStatus.VISIBLE
+        assert np.linalg.norm(obj.box.center[:2] - box.center[:2]) < 0.02
+        assert obj.box.size[1] < sizes[oid][1] + 0.02  # not grown over the neighbour
