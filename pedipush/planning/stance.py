@@ -231,6 +231,23 @@ def foothold(stairs: Staircase | None, xy: npt.ArrayLike, yaw: float, ground_z: 
     return footholds(stairs, np.asarray(xy, dtype=np.float64)[None, :2], yaw, ground_z)[0]
 
 
+def _feet_flat(xy: FloatArray, yaw: float) -> FloatArray:
+    """(B, 4, 2) nominal standing feet (fl, fr, hl, hr) of bodies at (x, y) (B, 2) heading ``yaw``,
+    laid out flat (the front legs' standing pose, mirrored and moved back to the hind hips)."""
+    c, s_ = math.cos(yaw), math.sin(yaw)
+    rot = np.array([[c, -s_], [s_, c]])
+    nominal = leg_fk("fl", STANDING)[0]
+    feet_b = np.array([nominal * [1.0, s, 1.0] - [dx, 0.0, 0.0] for dx in (0.0, 2 * HIP_X) for s in (1.0, -1.0)])
+    return np.asarray(xy[:, None, :] + (feet_b[:, :2] @ rot.T)[None])
+
+
+def standing_feet(body: BodyPose, stairs: Staircase | None) -> FloatArray:
+    """(4, 3) foot centres where the walker puts all four feet standing at ``body``: on their
+    :func:`footholds`, off the tread edges (what Spot and the sim's walker do on stairs)."""
+    f = footholds(stairs, _feet_flat(np.array([[body.x, body.y]]), body.yaw)[0], body.yaw)
+    return np.column_stack([f[:, :2], f[:, 2] + FOOT_RADIUS_M])
+
+
 def stance_poses(
     stairs: Staircase | None, xy: npt.ArrayLike, yaw: float, ground_z: float, cfg: PlanningConfig
 ) -> list[BodyPose]:
@@ -239,18 +256,12 @@ def stance_poses(
     pitched with the terrain between the front and the hind feet (how Spot, and the sim's walker,
     stand on stairs); otherwise the body is level at standing height over the front feet's support."""
     xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))[:, :2]
-    c, s_ = math.cos(yaw), math.sin(yaw)
-    rot = np.array([[c, -s_], [s_, c]])
     if not cfg.stance_on_terrain:
-        front = np.array([leg_fk(f, STANDING)[0][:2] for f in FRONT_LEGS]) @ rot.T  # (2, 2)
-        z = terrain_zs(stairs, xy[:, None, :] + front[None], ground_z).max(axis=1)
+        z = terrain_zs(stairs, _feet_flat(xy, yaw)[:, :2], ground_z).max(axis=1)  # the front feet's support
         return [
             BodyPose(float(x), float(y), yaw, float(h) + standing_height()) for (x, y), h in zip(xy, z, strict=True)
         ]
-    nominal = leg_fk("fl", STANDING)[0]
-    feet_b = np.array([nominal * [1.0, s, 1.0] - [dx, 0.0, 0.0] for dx in (0.0, 2 * HIP_X) for s in (1.0, -1.0)])
-    feet = xy[:, None, :] + (feet_b[:, :2] @ rot.T)[None]  # (B, 4, 2): fl, fr, hl, hr laid out flat
-    z = footholds(stairs, feet.reshape(-1, 2), yaw, ground_z)[:, 2].reshape(-1, 4)
+    z = footholds(stairs, _feet_flat(xy, yaw).reshape(-1, 2), yaw, ground_z)[:, 2].reshape(-1, 4)
     front, hind = z[:, :2].mean(axis=1), z[:, 2:].mean(axis=1)
     pitch = np.clip(-np.arctan2(front - hind, 2 * HIP_X), -STANCE_MAX_PITCH_RAD, STANCE_MAX_PITCH_RAD)
     height = z.mean(axis=1) + standing_height()
@@ -346,7 +357,7 @@ def stance_for(
         if foothold_free is not None and not all(foothold_free(f) for f in feet):
             continue
         if body_free is not None and not body_free(body):
-            reasons.append("the body would touch an object or a wall")
+            reasons.append("the body or a foot would touch an object or a wall")
             continue
         try:
             seg = reachable_segment(primitive, leg, body, cfg, d0_m, d_max_m=d_max_m, stairs=stairs)
@@ -365,11 +376,15 @@ def stance_for(
 #: Spot's body box (length, width, height) and the clearance kept from objects when standing
 BODY_SIZE_M = (0.84, 0.24, 0.18)
 BODY_CLEARANCE_M = 0.04
+#: a standing foot keeps this much (m) beyond its radius from every object box
+FOOT_OBJECT_CLEARANCE_M = 0.02
 
 
 def body_clear_of(boxes: Sequence[OrientedBox], stairs: Staircase | None = None) -> Callable[[BodyPose], bool]:
     """Test for a stance: the body box (grown by BODY_CLEARANCE_M) intersects none of ``boxes``,
-    and with ``stairs`` the legs keep WALL_CLEARANCE_M from the staircase's walls."""
+    no foot of the four stands in or on one (where the walker puts it, :func:`standing_feet`,
+    FOOT_OBJECT_CLEARANCE_M clear), and with ``stairs`` the legs keep WALL_CLEARANCE_M from the
+    staircase's walls."""
     size = np.array(BODY_SIZE_M) + 2 * BODY_CLEARANCE_M
 
     def free(body: BodyPose) -> bool:
@@ -383,7 +398,10 @@ def body_clear_of(boxes: Sequence[OrientedBox], stairs: Staircase | None = None)
             if alongside and ((stairs.wall_left and y > room) or (stairs.wall_right and y < -room)):
                 return False
         mine = OrientedBox(np.array([body.x, body.y, body.z]), size, body.yaw)
-        return all(box_iou(mine, b) == 0.0 for b in boxes)
+        if any(box_iou(mine, b) > 0.0 for b in boxes):
+            return False
+        feet = standing_feet(body, stairs)
+        return not any(b.contains(feet, FOOT_RADIUS_M + FOOT_OBJECT_CLEARANCE_M).any() for b in boxes)
 
     return free
 
