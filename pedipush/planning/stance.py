@@ -39,7 +39,7 @@ ROBOT_HALF_WIDTH_M = 0.21
 WALL_CLEARANCE_M = 0.04
 #: stance candidates: the body this much behind or ahead of the nominal ``foot_ahead_m`` (m),
 #: shifted laterally along the step within ±STANCE_LATERAL_RANGE_M in STANCE_LATERAL_STEP_M steps
-STANCE_AHEAD_OFFSETS_M = (0.0, -0.06, 0.06, 0.12, -0.12, 0.18)
+STANCE_AHEAD_OFFSETS_M = (0.0, -0.06, 0.06)
 STANCE_LATERAL_RANGE_M = 0.45
 STANCE_LATERAL_STEP_M = 0.015
 #: the terrain profile runs on this far before the first riser and past the last tread (m)
