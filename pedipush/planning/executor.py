@@ -429,13 +429,16 @@ class TaskPlanExecutor:
                     self._push_open = True
                     self._go(Phase.RETREAT, f"push held {at} without the force to test the object")
                     return
-                if moved >= self.settings.partial_push_thresh_m:
+                if moved >= self.settings.partial_push_thresh_m or self._carrying:
                     # it gave way in this task, then stopped (against a wall, another object, at
-                    # the foot's reach): not immovable; the visual update and evaluation decide
+                    # the foot's reach), or a chain push stalled (which of the objects resists is
+                    # not known): not immovable; the visual update and evaluation decide
                     self._push_open = True
                     self._go(
                         Phase.RETREAT,
-                        f"push stalled {at} after moving the object {moved:.2f} m: blocked, not immovable",
+                        f"push stalled {at} after moving the object {moved:.2f} m"
+                        + (" in a chain push" if self._carrying else "")
+                        + ": blocked, not immovable",
                     )
                     return
                 self._end_carried()
