@@ -278,6 +278,10 @@ executor:
   # a task whose push has no foot path turns to the other primitive when it is at least this long
   min_switch_primitive_m: 0.05
   partial_push_thresh_m: 0.05  # THRESH of Algorithm 1
+  # a push that ends more than this short of a primitive stopped by a wall (or another object) is topped up
+  # (one of the retries): that end already keeps the primitive's clearance, and THRESH short of it the object
+  # is out of the success tolerance at the wall
+  top_up_short_m: 0.02
   observe_timeout_s: 3.0  # wait this long for a post-push visual update
   walk_timeout_s: 40.0  # one walk (a leg of a route) must finish within this (s)
   climb_timeout_s: 90.0  # the climb walk must finish within this (s)

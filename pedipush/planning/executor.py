@@ -33,7 +33,7 @@ from pedipush.planning.settings_executor import ExecutorSettings
 from pedipush.planning.task_plan import PushTask, TaskPlan, climb_corridor
 from pedipush.world.geometry import SE2, FloatArray, OrientedBox
 from pedipush.world.model import WorldModel
-from pedipush.world.objects import Movability, MovablePrimitive, ObjectStatus, PushDirection
+from pedipush.world.objects import Movability, MovablePrimitive, ObjectStatus, PrimitiveEnd, PushDirection
 
 log = logging.getLogger(__name__)
 
@@ -613,6 +613,18 @@ class TaskPlanExecutor:
                 f"at the primitive's end, but the newest view leaves "
                 f"{fresh.length_m:.2f} m more: extension {self._rec.extensions}",
             )
+        elif (
+            remaining <= thresh
+            and remaining > self.settings.top_up_short_m
+            and self._prim.end_reason is PrimitiveEnd.COLLISION
+            and self._rec.retries < self.settings.max_retries
+        ):
+            self._rec.retries += 1
+            self._go(
+                Phase.PLAN_SEGMENT,
+                f"{remaining * 100:.1f} cm short of a primitive stopped by a wall or an object: "
+                f"top-up push (retry {self._rec.retries})",
+            )
         elif remaining <= thresh:
             self._finish_task(TaskOutcome.CLEARED, f"at the primitive's end ({remaining * 100:.1f} cm short)")
         elif progress >= self._seg.push_to_m - thresh:
@@ -691,8 +703,8 @@ PHASES: Mapping[Phase, PhaseRow] = {
     Phase.REOBSERVE: PhaseRow(TaskPlanExecutor._on_reobserve, {
         Phase.OBSERVE: "re-observation walk finished", **ABORT}),
     Phase.EVALUATE: PhaseRow(TaskPlanExecutor._on_evaluate, {
-        Phase.PLAN_SEGMENT: "next segment, a retry after a partial push, or an extension past the "
-                            "primitive's end",
+        Phase.PLAN_SEGMENT: "next segment, a retry after a partial push, a top-up short of a wall, or an "
+                            "extension past the primitive's end",
         Phase.NEXT_TASK: f"{TASK_ENDS} (at the primitive's end, static, or out of retries)", **ABORT}),
     Phase.CLIMB: PhaseRow(TaskPlanExecutor._on_climb, {
         Phase.DONE: "climbed, or the climb failed", **ABORT}),

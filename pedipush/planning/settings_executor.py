@@ -19,6 +19,10 @@ class ExecutorSettings(BaseModel):
     #: a task whose push has no foot path turns to the other primitive when it is at least this long
     min_switch_primitive_m: Pos = 0.05
     partial_push_thresh_m: Pos = 0.05  # THRESH of Algorithm 1
+    # a push that ends more than this short of a primitive stopped by a wall (or another object) is
+    # topped up (one of the retries): that end already keeps the primitive's clearance, and THRESH
+    # short of it the object is out of the success tolerance at the wall
+    top_up_short_m: Pos = 0.02
     observe_timeout_s: Pos = 3.0  # wait this long for a post-push visual update
     walk_timeout_s: Pos = 40.0  # one walk (a leg of a route) must finish within this (s)
     climb_timeout_s: Pos = 90.0  # the climb walk must finish within this (s)

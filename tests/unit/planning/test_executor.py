@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import weakref
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -464,6 +465,22 @@ def test_a_push_face_pressed_against_a_neighbour_becomes_a_chain_push() -> None:
     # the contact point (the fake planner's pre-contact gap) and ends past it
     ahead = (feet - tr.prim.contact_at(0.0)) @ tr.prim.direction_vec
     assert ahead.min() == pytest.approx(0.25 - 0.05) and ahead.max() > 0.25
+
+
+@pytest.mark.parametrize(("end", "pushes"), [(PrimitiveEnd.COLLISION, 2), (PrimitiveEnd.EDGE, 1)])
+def test_a_push_short_of_a_wall_is_topped_up(end: PrimitiveEnd, pushes: int) -> None:
+    """5 cm short of a primitive stopped by a wall (which already keeps its clearance) the object is
+    out of the success tolerance: one more push (a retry) closes the gap. At an open edge 4 cm
+    short is within it: the task ends."""
+    w, oid = world_with_box(0.05)
+    prims = tuple(replace(p, end_reason=end) for p in w.get(oid).primitives)
+    w.set_primitives(oid, prims)
+    tr = ScriptedTracker(w, [0.92, 1.0])  # the first push ends 4.7 cm short of the primitive's end
+    ex, _ = make(w, tr, Planner(), plan=f"{oid}:left")
+    run(ex, tr, max_ticks=8000)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.CLEARED and rec.pushes == pushes
+    assert any("top-up push" in t.reason for t in ex.transitions) is (pushes == 2)
 
 
 def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:
