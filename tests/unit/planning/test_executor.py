@@ -470,7 +470,7 @@ def test_a_push_face_pressed_against_a_neighbour_becomes_a_chain_push() -> None:
 @pytest.mark.parametrize(("end", "pushes"), [(PrimitiveEnd.COLLISION, 2), (PrimitiveEnd.EDGE, 1)])
 def test_a_push_short_of_a_wall_is_topped_up(end: PrimitiveEnd, pushes: int) -> None:
     """5 cm short of a primitive stopped by a wall (which already keeps its clearance) the object is
-    out of the success tolerance: one more push (a retry) closes the gap. At an open edge 4 cm
+    out of the success tolerance: one more push (a retry) closes the gap. At an open edge 5 cm
     short is within it: the task ends."""
     w, oid = world_with_box(0.05)
     prims = tuple(replace(p, end_reason=end) for p in w.get(oid).primitives)
