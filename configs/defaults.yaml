@@ -282,6 +282,10 @@ executor:
   # (one of the retries): that end already keeps the primitive's clearance, and THRESH short of it the object
   # is out of the success tolerance at the wall
   top_up_short_m: 0.02
+  # contact while more than this of the approach path is left (m; the foot path ends at the push's contact
+  # point, its last few cm the engage): a leg link caught on a tread nose or an object before the foot reached
+  # the object; the approach stops and the task ends, leg back first
+  approach_contact_m: 0.1
   observe_timeout_s: 3.0  # wait this long for a post-push visual update
   walk_timeout_s: 40.0  # one walk (a leg of a route) must finish within this (s)
   climb_timeout_s: 90.0  # the climb walk must finish within this (s)

@@ -87,6 +87,7 @@ class TaskPlanExecutor:
         self._deferred: set[int] = set()  # objects whose task already waited once for the others
         self._carried: tuple[Carried, ...] = ()  # chain push: the neighbours the push moves along
         self._carrying: tuple[Carried, ...] = ()  # those in the tracker's push now
+        self._approach_tilt = (0.0, 0.0, 0.0)  # (time, tilt, tilt at the approach's start), deg
         self._rec: TaskRecord | None = None
         self._prim: MovablePrimitive | None = None
         self._seg: SegmentPlan | None = None
@@ -381,12 +382,42 @@ class TaskPlanExecutor:
 
     def _on_tripod_enter(self) -> None:
         if self.feedback.tripod_ready:
+            self._approach_tilt = (self._now, self.feedback.tilt_deg, self.feedback.tilt_deg)
             self._go(Phase.APPROACH, "tripod stance established")
         elif self._elapsed > self.settings.tripod_timeout_s:
             self._fail_task_safely("could not establish a tripod stance")
 
-    def _on_approach(self) -> None:
+    def _approach_tipping(self) -> str:
+        """Why the approach must stop, or "" when it need not: contact well before the foot path's
+        end (a leg link caught on a tread nose or an object: pressing on, it pushes the body over),
+        or the tripod tipping (a tilt change of ``push_tilt_margin_deg`` since the approach began,
+        or a tilt rate of ``push_tilt_rate_deg_s``)."""
+        fb = self.feedback
         assert self._seg is not None
+        if fb.in_contact:
+            left = self._seg.approach.remaining_m(self._elapsed)
+            if left > self.settings.approach_contact_m:
+                return f"the leg touched something {left * 100:.0f} cm before the push's contact point"
+        t_prev, tilt_prev, tilt0 = self._approach_tilt
+        tilt = fb.tilt_deg
+        dt = self._now - t_prev
+        rate = abs(tilt - tilt_prev) / dt if dt > 0 else 0.0
+        self._approach_tilt = (self._now, tilt, tilt0)
+        s = self.settings
+        if tilt - tilt0 > s.push_tilt_margin_deg:
+            return f"the body tilted {tilt - tilt0:.1f}° during the approach"
+        if rate > s.push_tilt_rate_deg_s:
+            return f"the body tilted at {rate:.0f}°/s during the approach"
+        return ""
+
+    def _on_approach(self) -> None:
+        assert self._seg is not None and self._rec is not None
+        why = self._approach_tipping()
+        if why:
+            # the foot path is what tips it: the task ends, with the foot taken back first
+            self._rec.outcome, self._rec.reason = TaskOutcome.NOT_CLEARED, f"approach aborted: {why}"
+            self._go(Phase.RETREAT, f"{why}: the leg goes back before the tripod tips")
+            return
         if self._follow(self._seg.approach):
             assert self._rec is not None and self._prim is not None
             self._rec.pushes += 1
@@ -687,7 +718,9 @@ PHASES: Mapping[Phase, PhaseRow] = {
         Phase.APPROACH: "tripod stance established",
         Phase.STAND_DOWN: "no tripod stance within the timeout", **ABORT}),
     Phase.APPROACH: PhaseRow(TaskPlanExecutor._on_approach, {
-        Phase.PUSH: "foot at the primitive's start; the tracker's push begins", **ABORT}),
+        Phase.PUSH: "foot at the primitive's start; the tracker's push begins",
+        Phase.RETREAT: "contact before the push's start, or the body tilts (a leg link caught): the task "
+                       "ends", **ABORT}),
     Phase.PUSH: PhaseRow(TaskPlanExecutor._on_push, {
         Phase.RETREAT: "push path complete, held without progress, or stalled (moved: blocked; "
                        "not moved: marked static)", **ABORT}),

@@ -68,6 +68,12 @@ class FootTrajectory:
     def duration_s(self) -> float:
         return float(self.times_s[-1])
 
+    def remaining_m(self, t_s: float) -> float:
+        """Path length (m) still ahead of the point at ``t_s``."""
+        later = self.points[self.times_s > t_s]
+        pts = np.vstack([self.at(t_s)[None], later])
+        return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
 
 @dataclass(frozen=True)
 class SegmentPlan:

@@ -162,6 +162,8 @@ def run(
     max_ticks: int = 4000,
     foot_stops_at_m: float = 0.0,
     push_force_n: float = 60.0,
+    approach_tilt_deg: float = 0.0,
+    approach_contact_m: float | None = None,
 ) -> None:
     """Plays the control task: walks via the robot, reports contact and stance feedback."""
     robot = ROBOTS[ex]
@@ -181,6 +183,9 @@ def run(
         if foot is not None and not foot_moves and ex.phase is Phase.PUSH:
             foot = tracker.prim.contact_at(foot_stops_at_m) if tracker.prim else foot
         pressing = contact and ex.phase is Phase.PUSH
+        if approach_contact_m is not None and ex.phase is Phase.APPROACH and ex.segment is not None:
+            # something touches the leg once this much of the approach path is left
+            pressing = ex.segment.approach.remaining_m(t - ex.phase_started_s) < approach_contact_m
         ex.feedback = ControlFeedback(
             t,
             in_contact=pressing,
@@ -188,6 +193,7 @@ def run(
             # a foot held by an immovable object presses at the limit (the estimator's force)
             foot_force=tracker.prim.direction_vec * push_force_n if pressing and tracker.prim is not None else None,
             tripod_ready=req.mode is ControlMode.TRIPOD,
+            tilt_deg=approach_tilt_deg if ex.phase is Phase.APPROACH else 0.0,
             standing=req.mode is not ControlMode.TRIPOD,
             walk_id=walk_id,
             walk_status=status,
@@ -481,6 +487,46 @@ def test_a_push_short_of_a_wall_is_topped_up(end: PrimitiveEnd, pushes: int) -> 
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.CLEARED and rec.pushes == pushes
     assert any("top-up push" in t.reason for t in ex.transitions) is (pushes == 2)
+
+
+def test_a_tripod_tipping_during_the_approach_ends_the_task_with_the_leg_back() -> None:
+    """A leg link caught on a tread nose tips the body while the foot flies: the approach stops,
+    the leg goes back (no push begins) and the task ends on four legs, not in a fall."""
+    w, _oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner())
+    run(ex, tr, approach_tilt_deg=5.0)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.NOT_CLEARED and rec.pushes == 0
+    assert rec.reason.startswith("approach aborted: the body tilted")
+    path = [t.target for t in ex.transitions]
+    i = path.index(Phase.APPROACH)
+    assert path[i + 1 : i + 4] == [Phase.RETREAT, Phase.STAND_DOWN, Phase.NEXT_TASK]
+    assert "begin" not in tr.calls
+    # a steady tilt below the margin does not stop it
+    w2, _ = world_with_box(0.05)
+    tr2 = ScriptedTracker(w2, [1.0])
+    ex2, _ = make(w2, tr2, Planner(), push_tilt_rate_deg_s=1e6)
+    run(ex2, tr2, approach_tilt_deg=3.0)
+    assert ex2.records[0].outcome is TaskOutcome.CLEARED
+
+
+def test_contact_long_before_the_push_starts_ends_the_approach() -> None:
+    """Contact with most of the approach path still ahead is a leg link caught (a shin on a tread
+    nose): the approach stops before it tips the tripod. Contact near the path's end (an object a
+    few cm nearer than its box) is not."""
+    w, _ = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner())
+    run(ex, tr, approach_contact_m=1.0)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.NOT_CLEARED and rec.pushes == 0
+    assert rec.reason.startswith("approach aborted: the leg touched something") and "before the push" in rec.reason
+    w2, _ = world_with_box(0.05)
+    tr2 = ScriptedTracker(w2, [1.0])
+    ex2, _ = make(w2, tr2, Planner())
+    run(ex2, tr2, approach_contact_m=0.04)
+    assert ex2.records[0].outcome is TaskOutcome.CLEARED
 
 
 def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:
