@@ -14,7 +14,7 @@ TRACKING_TOLERANCE_M = EvalSettings().tracking_tolerance_m
 Z95 = 1.959963984540054
 
 #: Every failed object and every failed trial gets exactly one of these (README: "Failure causes").
-#: The first ten are the issue's list; the last four name what none of them covers.
+#: The first ten are the issue's list; the last five name what none of them covers.
 FAILURE_CAUSES: tuple[str, ...] = (
     "perception miss",  # the object was never matched to a tracked object
     "tracking lost after push",  # lost its identity (not re-detected, or re-detected as another object)
@@ -29,6 +29,7 @@ FAILURE_CAUSES: tuple[str, ...] = (
     "not marked static",  # an immovable object that was never marked static
     "partial push",  # pushes fell short after every retry
     "stopped short of the edge",  # the push reached its primitive's end, but that end is not the edge
+    "leg caught on approach",  # the approach stopped: contact or a tilt before the foot reached the object
     "other",  # anything else (climbed where it should not, unexplained outcome)
 )
 
@@ -101,6 +102,8 @@ def object_cause(obj: dict[str, Any], entry: dict[str, Any]) -> str | None:
         return "walk blocked"
     if reason.startswith("partial push"):
         return "partial push"
+    if reason.startswith("approach aborted"):
+        return "leg caught on approach"
     if outcome == "not_cleared" and obj.get("executor_outcome") == "cleared":
         # the executor finished the primitive, the true object is not at the edge: a box off the
         # true object (tracking error past the tolerance), else a primitive that ended early

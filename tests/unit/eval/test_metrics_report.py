@@ -128,6 +128,11 @@ def test_wilson_interval_matches_the_textbook_values() -> None:
             "planner: no stance / no foot path",
         ),
         (dict(outcome="not_cleared", executor_reason="walk failed: blocked"), {}, "walk blocked"),
+        (
+            dict(outcome="not_cleared", executor_reason="approach aborted: the leg touched something 15 cm before"),
+            {},
+            "leg caught on approach",
+        ),
         (dict(outcome="not_cleared", executor_reason="partial push: 0.1 of 0.4 m after 2 retries"), {}, "partial push"),
         (dict(outcome="not_cleared"), {"falls": 1, "failure": "the robot fell"}, "fell"),
         (dict(outcome="not_cleared"), {"failure": "timed out after 400 s"}, "timeout"),
