@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -50,6 +50,23 @@ def hidden_side_slack(
     lo = depth * max(float(cam[1]) - (cy - hb), 0.0) / dx  # −y face hidden when the camera is at +y of it
     hi = depth * max((cy + hb) - float(cam[1]), 0.0) / dx
     return min(lo, cap_m), min(hi, cap_m)
+
+
+def primitive_tracer(
+    cfg: PerceptionConfig,
+) -> Callable[[OrientedBox, Staircase, int, Sequence[OrientedBox], FloatArray | None], tuple[MovablePrimitive, ...]]:
+    """:func:`movable_primitives` with ``cfg`` bound, for the tracker to trace a model box's."""
+
+    def trace(
+        box: OrientedBox,
+        stair: Staircase,
+        step_index: int,
+        others: Sequence[OrientedBox],
+        sensor_xyz: FloatArray | None,
+    ) -> tuple[MovablePrimitive, ...]:
+        return movable_primitives(box, stair, step_index, others, cfg, sensor_xyz)
+
+    return trace
 
 
 def movable_primitives(

@@ -21,6 +21,7 @@ from pedipush.control.pedipulator import JointLimits
 from pedipush.control.policies import make_pedipulator
 from pedipush.control.rigid_body import RigidBodyModel
 from pedipush.perception.pipeline import Perception
+from pedipush.perception.primitives import primitive_tracer
 from pedipush.planning.executor import Phase, TaskPlanExecutor
 from pedipush.planning.executor_ports import ControlMode, ControlRequest
 from pedipush.planning.executor_types import Transition
@@ -96,7 +97,9 @@ class PushSession:
         self.opts = options or RunOptions()
         self.world = WorldModel()
         self.perception = Perception(cfg.perception)
-        self.tracker = Tracker(self.world, cfg.tracking, CameraModel.from_spec(camera_spec))
+        self.tracker = Tracker(
+            self.world, cfg.tracking, CameraModel.from_spec(camera_spec), primitive_tracer(cfg.perception)
+        )
         self.rigid = RigidBodyModel()
         self.policy = make_pedipulator(cfg, self.rigid)
         self.estimator = ResidualContactEstimator(cfg.control.contact, self.rigid, JointLimits(cfg.robot))

@@ -35,6 +35,15 @@ log = logging.getLogger(__name__)
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+#: traces an object's movable primitives: (box, staircase, tread index, other objects' boxes,
+#: sensor position or None) → primitives (perception's ``movable_primitives`` with its config)
+PrimitiveTracer = Callable[
+    [OrientedBox, Staircase, int, Sequence[OrientedBox], FloatArray | None], tuple[MovablePrimitive, ...]
+]
+
+#: a model box within this of its view's box (centre and every extent) keeps the view's primitives (m)
+SAME_BOX_TOL_M = 0.01
+
 
 #: a new cluster within this of an object under push (its predicted box) is part of the scene
 #: the leg disturbs, not a new object (m)
@@ -76,6 +85,10 @@ MERGED_COVER = 0.6
 SPLIT_MAX_OVERLAP = 0.3
 #: a split part with fewer points than this is dropped (a sliver of the neighbour's cloud)
 MIN_SPLIT_POINTS = 30
+
+
+def _same_box(a: OrientedBox, b: OrientedBox) -> bool:
+    return bool(np.abs(a.center - b.center).max() <= SAME_BOX_TOL_M and np.abs(a.size - b.size).max() <= SAME_BOX_TOL_M)
 
 
 def _rect(box: OrientedBox, stairs: Staircase | None) -> FloatArray:
@@ -179,10 +192,18 @@ class Tracker:
     so a perception worker and the executor may call them from different threads.
     """
 
-    def __init__(self, world: WorldModel, cfg: TrackingConfig | None = None, camera: CameraModel | None = None) -> None:
+    def __init__(
+        self,
+        world: WorldModel,
+        cfg: TrackingConfig | None = None,
+        camera: CameraModel | None = None,
+        primitives: PrimitiveTracer | None = None,
+    ) -> None:
         self.world = world
         self.cfg = cfg or TrackingConfig()
         self.camera = camera
+        self._trace = primitives
+        self._sensor_xyz: FloatArray | None = None
         self.predictor = make_predictor(self.cfg.predictor, self.cfg.foot_contact_offset_m)
         self._tracks: dict[int, _Track] = {}
         self.prediction_errors: dict[int, list[float]] = {}
@@ -267,6 +288,7 @@ class Tracker:
     ) -> TrackingReport:
         """Associate this cycle's detections, merge matches, create new objects, age misses."""
         rep = _Report()
+        self._sensor_xyz = None if sensor_pose is None else np.asarray(sensor_pose, dtype=np.float64)[:3, 3]
         objs = list(self.world.objects())  # off_staircase ones too: they absorb their clusters
         tracks = [self._track(o) for o in objs]
         for t in tracks:
@@ -336,6 +358,7 @@ class Tracker:
         if t.push is not None:  # the foot is on it: proprioception is authoritative until it ends
             rep.matched.append((obj.id, "during_push"))
             return
+        view = det.box
         det = self._height_bounded(obj, t, det)
         seed = target.center - obj.box.center
         merge = merge_cloud(obj.cloud, det.points, seed, self.cfg)
@@ -385,11 +408,32 @@ class Tracker:
             last_seen_s=stamp_s,
             extra=extra,
         )
-        if det.primitives and obj.movability is not Movability.STATIC:
-            self.world.set_primitives(obj.id, det.primitives)
+        prims = self._primitives_for(obj, box, view, det)
+        if prims and obj.movability is not Movability.STATIC:
+            self.world.set_primitives(obj.id, prims)
         t.pending, t.reobserve = None, None
         t.visual_updates += 1
         rep.matched.append((obj.id, how))
+
+    def _primitives_for(
+        self, obj: TrackedObject, box: OrientedBox, view: OrientedBox, det: Detection
+    ) -> tuple[MovablePrimitive, ...]:
+        """The primitives of the object's new model box. Perception traced the view's: when the
+        model's box differs from it (faces merged from earlier views, a height cut), they are
+        traced again from the model's box, else a primitive of a half-seen sliver would place the
+        push face inside the object and count its missing width as distance already pushed."""
+        s = self._stairs()
+        if self._trace is None or s is None or not (det.primitives or obj.primitives):
+            return det.primitives
+        if det.primitives and _same_box(box, view):
+            return det.primitives
+        step = s.tread_index_at(float(s.to_stair(box.center)[0, 0]))
+        others = [
+            o.predicted_box or o.box
+            for o in self.world.objects()
+            if o.id != obj.id and o.status is not ObjectStatus.OFF_STAIRCASE
+        ]
+        return self._trace(box, s, step, others, self._sensor_xyz)
 
     def _height_bounded(self, obj: TrackedObject, t: _Track, det: Detection) -> Detection:
         """Before any push, a view sets how tall the object is; after one, a view taller than that
