@@ -10,7 +10,9 @@ increment the legs keep the standing stance: every foot is put on the terrain fo
 nominal position by ``mj_ray`` (stairs included), slid fore/aft to keep the sphere off tread
 edges, the body is set at the standing height above the mean foot height and pitched with the
 terrain, and the joints come from IK. A foot landing on a movable object, or the robot touching
-one, ends the walk FAILED ("blocked by an obstacle") with the robot left at its last free pose.
+one (a contact the walk started in, e.g. a pushed object against a leg, may be stepped out of but
+not deepened), ends the walk FAILED ("blocked by an obstacle") with the robot left at its last
+free pose.
 At the goal the standing robot is handed back to physics and the standing controller, and the
 walk is DONE after a settling time. Used only for navigation, never during manipulation.
 
@@ -41,6 +43,8 @@ MAX_SPEED_M_S = 0.5  # Spot's local planner's default speed cap for short moves
 ACCEL_M_S2 = 0.5
 YAW_ACCEL_RAD_S2 = 1.0
 STARTUP_S = 0.4  # from the command to the first step
+#: a contact with an object the walk started in blocks it only once this much deeper (m)
+DEEPEN_TOL_M = 0.005
 
 
 class WalkerPlant(Protocol):
@@ -141,6 +145,7 @@ class KinematicWalker:
         self._goal: WalkGoal | None = None
         self._phase = "idle"
         self._joints = STANDING_JOINTS.copy()
+        self._start_contacts: dict[tuple[int, int], float] = {}
 
     # ------------------------------------------------------------------ public
     def status(self) -> WalkStatus:
@@ -170,6 +175,7 @@ class KinematicWalker:
         self._duration = max(t_lin, t_yaw, 1e-6)
         self._t0, self._goal, self._phase = t + STARTUP_S, goal, "move"
         self._joints = r.joint_positions()
+        self._start_contacts = self._object_contacts()
         self._status = WalkStatus(WalkState.RUNNING, distance_to_goal_m=dist)
         log.info("walk to (%.2f, %.2f, %.2f) odom: %.2f m in %.1f s", goal.x, goal.y, goal.yaw, dist, self._duration)
 
@@ -301,14 +307,24 @@ class KinematicWalker:
         self._joints = joints
         r.set_home(joints)
 
-    def _touching_object(self) -> str:
-        """Name of a movable (non-terrain, non-robot) body in contact with the robot, or ''."""
+    def _object_contacts(self) -> dict[tuple[int, int], float]:
+        """(robot body, movable body) pairs in contact → their deepest contact distance (m, < 0)."""
         m, d = self.model, self.data
+        out: dict[tuple[int, int], float] = {}
         for i in range(d.ncon):
             b1, b2 = (int(m.geom_bodyid[g]) for g in d.contact.geom[i])
             for a, b in ((b1, b2), (b2, b1)):
                 if a in self._robot_bodies and b not in self._robot_bodies and m.body_weldid[b] != 0:
-                    return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or f"body {b}"
+                    out[(a, b)] = min(out.get((a, b), 0.0), float(d.contact.dist[i]))
+        return out
+
+    def _touching_object(self) -> str:
+        """Name of a movable (non-terrain, non-robot) body the robot touches, or ''. A contact the
+        walk started in (an object pushed against a leg) may be left, never deepened."""
+        for (a, b), depth in self._object_contacts().items():
+            start = self._start_contacts.get((a, b))
+            if start is None or depth < start - DEEPEN_TOL_M:
+                return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body {b}"
         return ""
 
     def _goal_in_world(self) -> FloatArray:

@@ -77,6 +77,34 @@ def test_walk_is_blocked_by_an_object_and_leaves_the_robot_standing() -> None:
     assert np.linalg.norm(robot.data.body(names.object_body(0)).xpos - box0) < 0.01
 
 
+def test_a_walk_may_step_out_of_a_contact_it_started_in_but_not_deepen_it() -> None:
+    """An object pushed against a leg (touching the robot when a walk starts) does not block a
+    walk while the contact stays as deep as it began; pressing ~1 cm further into it does."""
+    import mujoco
+
+    scene = load_scene(DEFAULT_SCENE)
+    robot, clock = scene_robot(scene)
+    walk(robot, clock, WalkGoal(scene.staircase.origin[0] + 0.6, 0.0, 0.0))  # stops just before the box
+    assert robot.walk_status().state is WalkState.FAILED
+    m, d, walker = robot.model, robot.data, robot.walker
+    adr = m.jnt_qposadr[m.body(names.object_body(0)).jntadr[0]]
+
+    def slide(dx: float) -> None:
+        d.qpos[adr] += dx
+        mujoco.mj_forward(m, d)
+
+    for _ in range(40):  # slide the box back until it touches the robot
+        if walker._object_contacts():
+            break
+        slide(-0.005)
+    assert walker._object_contacts(), "the box never reached the robot"
+    assert walker._touching_object() == names.object_body(0)  # a contact the walk did not start in
+    robot.start_walk(WalkGoal(float(d.qpos[0]) - 0.4, float(d.qpos[1]), 0.0))
+    assert walker._touching_object() == ""  # the walk started in it: not blocking as it is
+    slide(-0.02)  # the thigh meets the box obliquely: ~1 cm deeper
+    assert walker._touching_object() == names.object_body(0)  # deeper: blocked
+
+
 def test_walk_times_out() -> None:
     scene = load_scene(DEFAULT_SCENE).model_copy(update={"objects": []})
     robot, clock = scene_robot(scene)

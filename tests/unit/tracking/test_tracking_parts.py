@@ -10,7 +10,10 @@ from tracking_scenes import CAMERA, STAIRS, box_at, detect, foot_at, primitive, 
 
 from pedipush.config import ConfigError, load_config
 from pedipush.perception.boxes import stair_aligned_box
+from pedipush.perception.primitives import movable_primitives, primitive_tracer
+from pedipush.perception.settings import PerceptionConfig
 from pedipush.tracking.association import GateTarget, associate
+from pedipush.tracking.detection import Detection
 from pedipush.tracking.object_filter import ObjectFilter
 from pedipush.tracking.predictors import OpenLoopPredictor, ProprioceptivePredictor
 from pedipush.tracking.registration import merge_cloud, voxel_cap
@@ -154,3 +157,33 @@ def test_config_section() -> None:
         load_config(overrides=["tracking.predictor=magic"])
     with pytest.raises(ConfigError, match="unknown key"):
         load_config(overrides=["tracking.nope=1"])
+
+
+def test_primitives_follow_the_model_box_not_a_partial_view() -> None:
+    """A later view showing only a strip of the object leaves the model's box whole (merged faces);
+    its primitives must start from that box. The view's own primitives start from the strip: their
+    push face lies inside the object and the strip's offset reads as distance already pushed."""
+    cfg = PerceptionConfig()
+    full = box_at(0.0, size=np.array([0.2, 0.3, 0.2]))
+    cam = sensor_pose()
+
+    def view(points: np.ndarray) -> Detection:
+        box = stair_aligned_box(points, STAIRS)[0]
+        return Detection(box, points, primitives=movable_primitives(box, STAIRS, 1, [], cfg, cam[:3, 3]))
+
+    first = detect(full, cam)
+    strip_pts = first.points[STAIRS.to_stair(first.points)[:, 1] < -0.10]  # the right 5 cm
+    ends = {}
+    for tracer in (None, primitive_tracer(cfg)):
+        w = world()
+        tracker = Tracker(w, primitives=tracer)
+        tracker.update([view(first.points)], 0.0, cam)
+        (oid,) = [o.id for o in w.objects()]
+        tracker.update([view(strip_pts)], 0.1, cam)
+        obj = w.get(oid)
+        assert obj.box.size[1] > 0.27  # the model keeps the whole width
+        prim = obj.primitive(PushDirection.LEFT)
+        assert prim is not None
+        ends[tracer is None] = float(np.abs(prim.path[0].center - obj.box.center).max())
+    assert ends[False] <= 0.01  # traced from the model's box
+    assert ends[True] > 0.05  # the view's primitive: the strip's centre, 10+ cm off
