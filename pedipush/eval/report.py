@@ -320,7 +320,8 @@ def plot_failures(results: dict[str, Any], path: Path) -> None:
     causes = results.get("failure_causes", {})
     modes = modes_of(results["trials"]) or list(MODE_COLORS)
     present = [c for c in FAILURE_CAUSES if any(c in causes.get(m, {}) for m in modes)]
-    fig, ax = _figure(7.0, max(2.8, 0.45 * len(present) + 1.9))
+    fig_h = max(2.8, 0.45 * len(present) + 1.9)
+    fig, ax = _figure(7.0, fig_h)
     ax.grid(axis="y", alpha=0)
     ax.grid(axis="x", alpha=0.3)
     if not present:
@@ -342,7 +343,9 @@ def plot_failures(results: dict[str, Any], path: Path) -> None:
         ax.xaxis.get_major_locator().set_params(integer=True)
         most = max(causes.get(m, {}).get(c, {}).get("objects", 0) for m in modes for c in present)
         ax.set_xlim(0, max(1, most) * 1.1)
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=len(modes), frameon=False, fontsize=9)
+        # just under the x label: ~0.6 in below the axes, whatever the figure's height
+        below = -0.6 / max(1.0, fig_h - 1.3)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, below), ncol=len(modes), frameon=False, fontsize=9)
     ax.set_title("Failure causes")
     _save(fig, path)
 
