@@ -140,7 +140,7 @@ class FootPathPlan:
     min_clearance_m: float  # foot sphere ↔ nearest solid over the free-flight parts
     reach_margin_rad: float
     expansions: int = 0  # A* expansions (0 for OMPL)
-    plan_cpu_s: float = 0.0  # this process's CPU time for the plan (excludes waiting for a core)
+    plan_cpu_s: float = 0.0  # the planning thread's CPU time (not other threads, not waiting for a core)
 
     @property
     def phases(self) -> tuple[FootTrajectory, FootTrajectory, FootTrajectory]:
@@ -329,7 +329,7 @@ class PlannerBase:
         Raises UnreachableError (with the reason) when the path leaves the leg's workspace and
         NoPathError when no collision-free path exists.
         """
-        t0, cpu0 = time.perf_counter(), time.process_time()
+        t0, cpu0 = time.perf_counter(), time.thread_time()
         c = self.cfg
         if target_id not in world.boxes:
             raise ValueError(f"target object {target_id} is not in the world ({sorted(world.boxes)})")
@@ -369,7 +369,7 @@ class PlannerBase:
             float(before.clearance(sample_polyline(go.points, CLEARANCE_SAMPLE_M)).min()),
             float(after.clearance(sample_polyline(ret.points, CLEARANCE_SAMPLE_M)).min()),
         )
-        dt, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+        dt, cpu = time.perf_counter() - t0, time.thread_time() - cpu0
         log.debug("%s: %s leg, push %.3f..%.3f m, %.1f ms", self.name, leg, seg.d0_m, seg.d1_m, dt * 1e3)
         return FootPathPlan(
             self.name, leg, body, seg, approach, push, retreat, dt, clear, margin, go.expansions + ret.expansions, cpu
