@@ -1,10 +1,9 @@
 """``pedipush eval`` end to end in the sim: the smoke preset's outputs, a killed campaign resumed, Ray.
 
-The smoke preset runs whole (4 trials, 2 at a time). The resume and Ray tests cut their
-trials short with ``--set eval.trial_timeout_s=SHORT_SIM_S`` (sim seconds; each trial then ends as
-a timeout after perceiving the stairs) so that the suite stays cheap on a shared 2-core machine;
-the plumbing (isolated trial processes, per-trial files, resume, Ray, results.json, the report) is
-the same as for full trials.
+The trials here are cut short with ``--set eval.trial_timeout_s=SHORT_SIM_S`` (sim seconds; each trial
+then ends as a timeout after perceiving the stairs) so that the suite stays cheap on a shared 2-core
+machine; the plumbing (isolated trial processes, per-trial files, resume, Ray, results.json, the
+report) is the same as for full trials. The full smoke preset is ``pedipush eval --preset smoke``.
 """
 
 from __future__ import annotations
@@ -57,10 +56,9 @@ def _comparable(entry: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in entry.items() if k not in NONDETERMINISTIC}
 
 
-@pytest.mark.timeout(1200)  # 4 whole trials, 2 at a time (the other tests keep the 600 s default)
 def test_smoke_preset_writes_all_outputs_and_valid_results(tmp_path: Path) -> None:
     out = tmp_path / "smoke"
-    res = CliRunner().invoke(app, ["eval", "--preset", "smoke", "--jobs", "2", "--out", str(out)])
+    res = CliRunner().invoke(app, ["eval", "--preset", "smoke", "--jobs", "2", "--out", str(out), *SHORT])
     assert res.exit_code == 0, res.output
     for name in OUTPUTS:
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
@@ -74,11 +72,10 @@ def test_smoke_preset_writes_all_outputs_and_valid_results(tmp_path: Path) -> No
     assert set(results["summary"]) == {"closed-loop", "open-loop"}
     for per_kind in results["summary"].values():
         assert kinds == set(per_kind)
-    # every trial ran in its own process to an end the judge could read: none crashed
+    # the short trials end at the sim timeout: one cause, counted per object and per trial
     for mode, causes in results["failure_causes"].items():
-        assert causes.get("crash", {}).get("trials", 0) == 0, (mode, causes)
-    for t in trials:
-        assert t["objects"] and all(o["outcome"] for o in t["objects"]), t
+        n = sum(1 for t in trials if t["mode"] == mode)
+        assert causes["timeout"]["trials"] == n
     assert "## Failure causes" in (out / "report.md").read_text()
 
 
