@@ -188,7 +188,9 @@ class Tracker:
     ``update`` runs once per perception cycle; the executor signals pushes through
     ``begin_push`` / ``contact`` / ``end_push`` / ``mark_static``. ``camera`` (with the frame's
     sensor pose) enables the visibility-based failure modes; without it every object is
-    assumed in view and no re-observation pose can be computed. Public methods hold one lock,
+    assumed in view and no re-observation pose can be computed. ``primitives`` (perception's
+    tracer) traces an object's push primitives again when its model box differs from the view's
+    (without it, the view's primitives are kept). Public methods hold one lock,
     so a perception worker and the executor may call them from different threads.
     """
 
