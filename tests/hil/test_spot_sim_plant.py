@@ -12,6 +12,11 @@ from hal.errors import SafetyStopError
 from hal.types import JointCommand, WalkGoal, WalkState
 from pedipush.config import DEFAULT_SCENE
 
+#: The fake runs in this process (one GIL with its physics): a stall of tens of ms on a loaded
+#: 2-core box expires a 50 ms end_time (seen: 27 of 32 joint commands expired in the overspeed
+#: test with two other processes busy); the margins are not under test here (test_spot_rules).
+RELAXED = {"watchdog_s": 0.5, "stale_s": 0.5, "end_time_s": 0.25}
+
 
 @pytest.fixture
 def sim_spot(monkeypatch):
@@ -21,15 +26,29 @@ def sim_spot(monkeypatch):
     monkeypatch.setenv("BOSDYN_CLIENT_PASSWORD", TEST_PASSWORD)
     server = FakeSpotServer(open_plant(DEFAULT_SCENE), password=TEST_PASSWORD)
     server.start()
-    # the fake runs in this process (one GIL with its physics): a stall of tens of ms on a loaded
-    # 2-core box would expire a 50 ms end_time; the margins are not under test here (test_spot_rules)
-    robot = make_robot(server, robot_kw={"watchdog_s": 0.5, "stale_s": 0.5, "end_time_s": 0.25})
+    robot = make_robot(server, robot_kw=RELAXED)
     robot.connect()
     try:
         yield robot, server
     finally:
         robot.disconnect()
         server.stop()
+
+
+def _sim_s(server) -> float:
+    """The plant's sim time: on a slow box the realtime physics falls behind the wall clock
+    (real-time factor < 1), so what the robot did is timed in sim seconds, not wall seconds."""
+    return float(server.core.plant.clock.now_s())
+
+
+def _realtime(server) -> str:
+    st = server.core.plant.clock.stats()
+    return f"physics real-time factor {st.rtf:.2f}, {st.slips} slips ({st.slipped_s:.2f} s given up)"
+
+
+def _stream(server) -> str:
+    s = server.core.stats
+    return f"fake applied {s.applied} joint commands, {s.expired} expired; {_realtime(server)}"
 
 
 def test_walk_hold_and_depth_through_the_api(sim_spot) -> None:
@@ -57,22 +76,26 @@ def test_walk_hold_and_depth_through_the_api(sim_spot) -> None:
     assert vel.min_vel.angular < 0 < vel.max_vel.angular
     assert s1.body.position[0] - s0.body.position[0] == pytest.approx(0.4, abs=0.08)
 
-    robot.enter_joint_control()  # hold the current joints through the stream for 1 s
+    robot.enter_joint_control()  # hold the current joints through the stream for 1 sim second
     q = s1.joints.position.copy()
     kp, kd = np.array([624.0, 936.0, 286.0] * 4), np.array([5.2, 5.2, 2.04] * 4)
-    t_end = time.monotonic() + 1.0
-    while time.monotonic() < t_end:
+    sim_end, wall_end = _sim_s(server) + 1.0, time.monotonic() + 20.0
+    while _sim_s(server) < sim_end and time.monotonic() < wall_end:
         robot.send_joint_command(JointCommand(q, np.zeros(12), np.zeros(12), kp, kd))
         time.sleep(0.005)
+    time.sleep(0.05)  # a state sample from after the last tick
     s2 = robot.read_state()
     print(
         f"joint hold: body z {s1.body.position[2]:.3f} → {s2.body.position[2]:.3f} m, "
-        f"max joint error {np.abs(s2.joints.position - q).max():.4f} rad"
+        f"max joint error {np.abs(s2.joints.position - q).max():.4f} rad; {_stream(server)}"
     )
+    assert _sim_s(server) >= sim_end, f"the sim did not advance 1 s in 20 s of wall time: {_realtime(server)}"
     # a PD hold without feed-forward sags by load / kp (the servo law acts through the wire)
     knees = [2, 5, 8, 11]
     sag = np.abs(s2.joints.position - q)[knees]
-    np.testing.assert_allclose(sag, np.abs(s2.joints.load[knees]) / kp[knees], rtol=0.3, atol=0.01)
+    np.testing.assert_allclose(
+        sag, np.abs(s2.joints.load[knees]) / kp[knees], rtol=0.3, atol=0.01, err_msg=_stream(server)
+    )
     assert np.abs(s2.joints.position - q).max() < 0.15
     assert s2.body.position[2] > 0.4
     robot.exit_joint_control()
@@ -109,7 +132,7 @@ def near_stairs(tmp_path_factory):
     os.environ["BOSDYN_CLIENT_USERNAME"], os.environ["BOSDYN_CLIENT_PASSWORD"] = (DEFAULT_USERNAME, TEST_PASSWORD)
     server = FakeSpotServer(open_plant(path), password=TEST_PASSWORD)
     server.start()
-    robot = make_robot(server)
+    robot = make_robot(server, robot_kw=RELAXED)
     robot.connect()
     try:
         yield robot, server, scene
@@ -157,11 +180,10 @@ def test_overspeed_raises_a_behaviour_fault_the_driver_clears(near_stairs) -> No
     robot.enter_joint_control()
     robot.streamer.velocity_limit = 1.0  # rad/s: a 0.6 rad hip step reaches several rad/s
     err = None
-    t_end = time.monotonic() + 5.0
-    t_step = time.monotonic() + 0.3
-    while time.monotonic() < t_end and err is None:
+    t_step, sim_end, wall_end = _sim_s(server) + 0.3, _sim_s(server) + 5.0, time.monotonic() + 30.0
+    while _sim_s(server) < sim_end and time.monotonic() < wall_end and err is None:
         target = q.copy()
-        if time.monotonic() > t_step:
+        if _sim_s(server) > t_step:
             target[1] += 0.6  # fl.hy
         try:
             robot.send_joint_command(JointCommand(target, np.zeros(12), np.zeros(12), kp, kd))
@@ -171,9 +193,9 @@ def test_overspeed_raises_a_behaviour_fault_the_driver_clears(near_stairs) -> No
     faults = core.events_matching("behavior fault 1 CAUSE_COMMAND_FAILURE")
     print(
         f"\noverspeed: {faults[0][1] if faults else 'no fault'}; driver: {err}; fastest joint "
-        f"under joint control {core.stats.max_joint_speed_rad_s:.2f} rad/s"
+        f"under joint control {core.stats.max_joint_speed_rad_s:.2f} rad/s; {_stream(server)}"
     )
-    assert faults, "the robot raised no behaviour fault"
+    assert faults, f"the robot raised no behaviour fault ({_stream(server)})"
     assert err is not None and err.reason == "behavior_fault", err
     assert "cleared" in str(err) and "recovered to a stand" in str(err)
     assert core.behavior_faults == {} and core.events_matching("behavior fault 1 cleared")
