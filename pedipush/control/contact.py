@@ -54,6 +54,7 @@ class ResidualContactEstimator:
         self.threshold_nm = settings.threshold_nm
         self.leg: str | None = None
         self._warned_rate = False
+        self.gaps_bridged = 0  # state-stream gaps longer than max_gap_s (not integrated over)
         self.reset()
 
     def reset(self, leg: str | None = None) -> None:
@@ -105,13 +106,20 @@ class ResidualContactEstimator:
                 1e3 * dt,
                 self.settings.rate_hz,
             )
-        if self.settings.method == "momentum_observer":
+        if self._t_prev is not None and dt > self.settings.max_gap_s:
+            # a gap in the state stream: integrating over it with the end sample's torque reads
+            # as an external torque; bridge it instead (the residual is held, integration resumes)
+            self.gaps_bridged += 1
+            res = self._bridge_gap(q, v, rows)
+            if self.settings.mismatch_compensation:
+                res = self.mismatch.held(res)
+        elif self.settings.method == "momentum_observer":
             res = self._observer(q, v, tau, rows, dt)
             filter_rate = self.settings.observer_gain_per_s
         else:
             res = self._inverse_dynamics(q, v, tau, rows, dt)
             filter_rate = 2 * math.pi * self.settings.accel_filter_hz
-        if self.settings.mismatch_compensation and dt > 0:
+        if self.settings.mismatch_compensation and 0 < dt <= self.settings.max_gap_s:
             g = np.asarray(pin.computeGeneralizedGravity(self.rigid.model, self.rigid.data, q))[rows]
             since = t - (self._t_leg if self._t_leg is not None else t)
             res = self.mismatch.correct(res, g, v[rows], dt, filter_rate, self._in_contact, since)
@@ -125,11 +133,26 @@ class ResidualContactEstimator:
         mask = (bool(masked[0]), bool(masked[1]), bool(masked[2]))
         return ContactEstimate(t, self.leg, self._in_contact, norm, res, mask)
 
+    def _momentum(self, q: FloatArray, v: FloatArray, rows: slice) -> FloatArray:
+        """The pushing leg's rows of the generalised momentum M(q) q̇."""
+        m = np.asarray(pin.crba(self.rigid.model, self.rigid.data, q))
+        m = np.triu(m) + np.triu(m, 1).T
+        return np.asarray(m[rows] @ v)
+
+    def _bridge_gap(self, q: FloatArray, v: FloatArray, rows: slice) -> FloatArray:
+        """Carry the estimate across a stream gap: the residual keeps its value and the filters
+        restart from this sample (observer: p₀ re-based so that r is unchanged)."""
+        if self.settings.method == "momentum_observer":
+            if self._p0 is not None:
+                self._p0 = self._momentum(q, v, rows) - self._integral - self._r / self.settings.observer_gain_per_s
+            return self._r
+        if self._v_filt is not None:
+            self._v_filt = v.copy()
+        return self._res_filt
+
     def _observer(self, q: FloatArray, v: FloatArray, tau: FloatArray, rows: slice, dt: float) -> FloatArray:
         model, data = self.rigid.model, self.rigid.data
-        m_rows = np.asarray(pin.crba(model, data, q))
-        m_rows = np.triu(m_rows) + np.triu(m_rows, 1).T
-        p = m_rows[rows] @ v
+        p = self._momentum(q, v, rows)
         c = np.asarray(pin.computeCoriolisMatrix(model, data, q, v))
         g = np.asarray(pin.computeGeneralizedGravity(model, data, q))
         beta = (c.T @ v)[rows] - g[rows]
@@ -197,6 +220,12 @@ class MismatchModel:
         self._noise_var = settings.mismatch_residual_noise_nm**2
         self.cov = np.repeat(prior[None], 3, axis=0)  # (3, 2, 2)
         self._phi: FloatArray | None = None  # filtered regressors (3, 2)
+
+    def held(self, res: FloatArray) -> FloatArray:
+        """The residual minus the mismatch as last explained (nothing filtered or learned)."""
+        if self._phi is None:
+            return res
+        return np.asarray(res - np.einsum("jk,jk->j", self._phi, self.theta))
 
     def correct(
         self,

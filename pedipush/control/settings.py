@@ -32,6 +32,11 @@ class ContactSettings(_Strict):
 
     method: Literal["momentum_observer", "residual"] = "momentum_observer"
     rate_hz: Annotated[float, Field(gt=0, le=1000)] = 250.0
+    #: a longer gap between two states is bridged, not integrated over (the residual is held):
+    #: with the end sample's torque standing for the whole gap, a free swing read 2.4 N·m after a
+    #: 100 ms gap (55 false contact samples) and 0.42 N·m after 65 ms (a loaded 2-core CI box
+    #: streamed one), against 0.15 N·m without gaps (synthetic swing, mismatch compensation on)
+    max_gap_s: Pos = 0.03
     threshold_nm: Pos = 0.6  # L2 norm over the pushing leg's three joints (calibrated)
     window_s: NonNeg = 0.02  # sustained above threshold ⇒ IN_CONTACT
     release_s: NonNeg = 0.06  # sustained below threshold × release_ratio ⇒ FREE

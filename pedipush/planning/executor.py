@@ -397,7 +397,10 @@ class TaskPlanExecutor:
         if fb.in_contact:
             left = self._seg.approach.remaining_m(self._elapsed)
             if left > self.settings.approach_contact_m:
-                return f"the leg touched something {left * 100:.0f} cm before the push's contact point"
+                force = (
+                    "" if fb.foot_force is None else f" ({np.linalg.norm(fb.foot_force):.0f} N estimated at the foot)"
+                )
+                return f"the leg touched something {left * 100:.0f} cm before the push's contact point{force}"
         t_prev, tilt_prev, tilt0 = self._approach_tilt
         tilt = fb.tilt_deg
         dt = self._now - t_prev

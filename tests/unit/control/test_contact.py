@@ -147,3 +147,33 @@ def test_threshold_from_noise() -> None:
     assert threshold_from_noise(np.full(100, 0.01), s) == 0.3
     with pytest.raises(ValueError):
         threshold_from_noise([0.1] * 10, s)
+
+
+@pytest.mark.parametrize("method", ["momentum_observer", "residual"])
+def test_a_gap_in_the_state_stream_is_bridged_not_read_as_contact(rb: RigidBodyModel, method: str) -> None:
+    """A loaded robot computer streams a state late now and then (65 ms seen in CI). Integrating
+    over the gap with the end sample's torque reads as an external torque on a free swing (before
+    the bridge: 2.4 N·m and 55 false contact samples with the observer); bridged, the free swing
+    reads as without gaps, and a push after the gaps is still found within 0.1 s."""
+    s = ContactSettings(method=method)  # mismatch compensation on: the default
+    gaps = [(t, t + 0.1) for t in np.arange(1.0, 2.5, 0.23)]  # 100 ms each, at varied phases
+    t_on, tau_ext = 2.6, np.array([0.0, 1.5, 0.0])
+    free, first = {}, {}
+    for gappy in (False, True):
+        est = ResidualContactEstimator(s, rb, JointLimits(load_config().robot))
+        est.reset("fr")
+        flags, norms = [], []
+        for k in range(int(3.0 * RATE)):
+            t = k / RATE
+            if gappy and any(a < t < b for a, b in gaps):
+                continue
+            e = est.update(_trajectory(rb, t, tau_ext if t >= t_on else np.zeros(3), 0.5, 0.1))
+            flags.append((t, e.in_contact))
+            norms.append((t, e.residual_norm_nm))
+        assert est.gaps_bridged == (len(gaps) if gappy else 0)
+        assert not any(c for t, c in flags if t < t_on), f"false contact (gaps: {gappy})"
+        free[gappy] = max(n for t, n in norms if s.mismatch_warmup_s < t < t_on)
+        first[gappy] = next(t for t, c in flags if c) - t_on
+    print(f"\n{method}: free-swing residual max {free[False]:.3f} N·m, with 100 ms gaps {free[True]:.3f} N·m")
+    assert free[True] <= free[False] + 0.05
+    assert 0.0 < first[True] <= 0.1
