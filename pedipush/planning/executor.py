@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 
@@ -46,6 +47,10 @@ PUSH_HOLD_GRACE_S = 1.0
 #: the foot within this of the planned return path's start takes that path; farther (held
 #: back, slipped) it takes the fallback retreat (m)
 ON_PLANNED_RETREAT_M = 0.03
+#: the leg counts as caught on the approach after this many executor ticks in a row of contact
+#: with the foot held back from its path (the path's first tick may lead a just-lifted foot by
+#: 5-6 cm; the next by 3 cm: measured on the default and walled-box-can dry runs)
+APPROACH_CAUGHT_TICKS = 2
 #: a primitive whose first box lies within this of the object's box was computed from where the
 #: object is now (m; one perception voxel)
 FRESH_PRIMITIVE_M = 0.02
@@ -88,6 +93,7 @@ class TaskPlanExecutor:
         self._carried: tuple[Carried, ...] = ()  # chain push: the neighbours the push moves along
         self._carrying: tuple[Carried, ...] = ()  # those in the tracker's push now
         self._approach_tilt = (0.0, 0.0, 0.0)  # (time, tilt, tilt at the approach's start), deg
+        self._caught_ticks = 0  # consecutive ticks the leg was caught on the approach
         self._rec: TaskRecord | None = None
         self._prim: MovablePrimitive | None = None
         self._seg: SegmentPlan | None = None
@@ -383,6 +389,7 @@ class TaskPlanExecutor:
     def _on_tripod_enter(self) -> None:
         if self.feedback.tripod_ready:
             self._approach_tilt = (self._now, self.feedback.tilt_deg, self.feedback.tilt_deg)
+            self._caught_ticks = 0
             self._go(Phase.APPROACH, "tripod stance established")
         elif self._elapsed > self.settings.tripod_timeout_s:
             self._fail_task_safely("could not establish a tripod stance")
@@ -392,21 +399,29 @@ class TaskPlanExecutor:
         end (a leg link caught on a tread nose or an object: pressing on, it pushes the body over),
         or the tripod tipping (a tilt change of ``push_tilt_margin_deg`` since the approach began,
         or a tilt rate of ``push_tilt_rate_deg_s``)."""
-        fb = self.feedback
+        fb, s = self.feedback, self.settings
         assert self._seg is not None
-        if fb.in_contact:
-            left = self._seg.approach.remaining_m(self._elapsed)
-            if left > self.settings.approach_contact_m:
-                force = (
-                    "" if fb.foot_force is None else f" ({np.linalg.norm(fb.foot_force):.0f} N estimated at the foot)"
-                )
-                return f"the leg touched something {left * 100:.0f} cm before the push's contact point{force}"
+        left = self._seg.approach.remaining_m(self._elapsed)
+        lag = (
+            math.inf
+            if fb.foot_position is None
+            else float(np.linalg.norm(self._seg.approach.at(self._elapsed) - fb.foot_position))
+        )
+        # caught = contact with the foot held back from its path; contact alone may be the torque
+        # estimator's noise (a loaded robot computer read 2 N with the foot on its path)
+        caught = fb.in_contact and left > s.approach_contact_m and lag > s.approach_held_back_m
+        self._caught_ticks = self._caught_ticks + 1 if caught else 0
+        if self._caught_ticks >= APPROACH_CAUGHT_TICKS:
+            force = "" if fb.foot_force is None else f", {np.linalg.norm(fb.foot_force):.0f} N estimated at the foot"
+            return (
+                f"the leg touched something {left * 100:.0f} cm before the push's contact point "
+                f"(the foot held {lag * 100:.0f} cm behind its path{force})"
+            )
         t_prev, tilt_prev, tilt0 = self._approach_tilt
         tilt = fb.tilt_deg
         dt = self._now - t_prev
         rate = abs(tilt - tilt_prev) / dt if dt > 0 else 0.0
         self._approach_tilt = (self._now, tilt, tilt0)
-        s = self.settings
         if tilt - tilt0 > s.push_tilt_margin_deg:
             return f"the body tilted {tilt - tilt0:.1f}° during the approach"
         if rate > s.push_tilt_rate_deg_s:

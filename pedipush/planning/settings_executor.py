@@ -27,6 +27,11 @@ class ExecutorSettings(BaseModel):
     # contact point, its last few cm the engage): a leg link caught on a tread nose or an object
     # before the foot reached the object; the approach stops and the task ends, leg back first
     approach_contact_m: Pos = 0.10
+    # … and only with the foot held back this far from its path point (m): a caught link stops the
+    # foot. On the shipped default and walled-box-can dry runs the approaching foot trails its path
+    # by 1.0-1.2 cm (median), 1.4-1.5 cm (p95); a contact estimate alone, with the foot on its path,
+    # is the torque estimator's noise (2 N read on a loaded 2-core box)
+    approach_held_back_m: Pos = 0.04
     observe_timeout_s: Pos = 3.0  # wait this long for a post-push visual update
     walk_timeout_s: Pos = 40.0  # one walk (a leg of a route) must finish within this (s)
     climb_timeout_s: Pos = 90.0  # the climb walk must finish within this (s)

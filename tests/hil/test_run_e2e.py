@@ -110,7 +110,7 @@ def test_run_spot_end_to_end_matches_dry_run(fake_proc: FakeSpotProcess, tmp_pat
             f"{d['final_true_center']} (tracking err {d['final_tracking_error_m']})"
         )
     assert summary["tasks"], "the spot run planned no task"
-    assert sum(t["pushes"] for t in summary["tasks"]) >= 1
+    assert sum(t["pushes"] for t in summary["tasks"]) >= 1, summary["tasks"]
     assert stats["joint_stream"]["applied"] > 1000  # the policy really drove the sim's motors
     assert not stats["behavior_faults"]  # the policy stays under the driver's velocity limit
     assert summary["failure"] is None and summary["climbed"] == dry["climbed"]

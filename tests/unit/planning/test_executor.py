@@ -164,12 +164,14 @@ def run(
     push_force_n: float = 60.0,
     approach_tilt_deg: float = 0.0,
     approach_contact_m: float | None = None,
+    caught_holds_foot: bool = True,
 ) -> None:
     """Plays the control task: walks via the robot, reports contact and stance feedback."""
     robot = ROBOTS[ex]
     t = 0.0
     walk_id = 0
     status = WalkStatus(WalkState.IDLE)
+    caught_at = None  # where a caught leg holds the foot on the approach
     for _ in range(max_ticks):
         if ex.finished:
             return
@@ -186,6 +188,9 @@ def run(
         if approach_contact_m is not None and ex.phase is Phase.APPROACH and ex.segment is not None:
             # something touches the leg once this much of the approach path is left
             pressing = ex.segment.approach.remaining_m(t - ex.phase_started_s) < approach_contact_m
+            if pressing and caught_holds_foot:
+                caught_at = foot if caught_at is None else caught_at
+                foot = caught_at
         ex.feedback = ControlFeedback(
             t,
             in_contact=pressing,
@@ -512,7 +517,7 @@ def test_a_tripod_tipping_during_the_approach_ends_the_task_with_the_leg_back() 
 
 
 def test_contact_long_before_the_push_starts_ends_the_approach() -> None:
-    """Contact with most of the approach path still ahead is a leg link caught (a shin on a tread
+    """Contact with most of the approach path still ahead and the foot held back is a leg link caught (a shin on a tread
     nose): the approach stops before it tips the tripod. Contact near the path's end (an object a
     few cm nearer than its box) is not."""
     w, _ = world_with_box(0.05)
@@ -527,6 +532,17 @@ def test_contact_long_before_the_push_starts_ends_the_approach() -> None:
     ex2, _ = make(w2, tr2, Planner())
     run(ex2, tr2, approach_contact_m=0.04)
     assert ex2.records[0].outcome is TaskOutcome.CLEARED
+
+
+def test_contact_with_the_foot_on_its_path_does_not_end_the_approach() -> None:
+    """Contact read while the foot follows its path is the torque estimator's noise (a loaded
+    robot computer reads a few N), not a caught link: the approach goes on and the push clears."""
+    w, _ = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner())
+    run(ex, tr, approach_contact_m=1.0, caught_holds_foot=False)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.CLEARED and rec.pushes == 1, rec.reason
 
 
 def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:
