@@ -407,15 +407,16 @@ class TaskPlanExecutor:
             if fb.foot_position is None
             else float(np.linalg.norm(self._seg.approach.at(self._elapsed) - fb.foot_position))
         )
-        # caught = contact with the foot held back from its path; contact alone may be the torque
-        # estimator's noise (a loaded robot computer read 2 N with the foot on its path)
-        caught = fb.in_contact and left > s.approach_contact_m and lag > s.approach_held_back_m
-        self._caught_ticks = self._caught_ticks + 1 if caught else 0
-        if self._caught_ticks >= APPROACH_CAUGHT_TICKS:
-            force = "" if fb.foot_force is None else f", {np.linalg.norm(fb.foot_force):.0f} N estimated at the foot"
+        force = 0.0 if fb.foot_force is None else float(np.linalg.norm(fb.foot_force))
+        # caught: contact that presses (at once) or holds the foot back from its path (two ticks);
+        # a weak contact estimate with the foot on its path is the torque estimator's noise
+        early = fb.in_contact and left > s.approach_contact_m
+        held = early and lag > s.approach_held_back_m
+        self._caught_ticks = self._caught_ticks + 1 if held else 0
+        if (early and force >= s.approach_caught_force_n) or self._caught_ticks >= APPROACH_CAUGHT_TICKS:
             return (
                 f"the leg touched something {left * 100:.0f} cm before the push's contact point "
-                f"(the foot held {lag * 100:.0f} cm behind its path{force})"
+                f"({force:.0f} N estimated at the foot, the foot {lag * 100:.0f} cm behind its path)"
             )
         t_prev, tilt_prev, tilt0 = self._approach_tilt
         tilt = fb.tilt_deg

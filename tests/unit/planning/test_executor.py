@@ -165,6 +165,7 @@ def run(
     approach_tilt_deg: float = 0.0,
     approach_contact_m: float | None = None,
     caught_holds_foot: bool = True,
+    approach_force_n: float = 0.0,
 ) -> None:
     """Plays the control task: walks via the robot, reports contact and stance feedback."""
     robot = ROBOTS[ex]
@@ -196,7 +197,13 @@ def run(
             in_contact=pressing,
             foot_position=foot,
             # a foot held by an immovable object presses at the limit (the estimator's force)
-            foot_force=tracker.prim.direction_vec * push_force_n if pressing and tracker.prim is not None else None,
+            foot_force=(
+                np.array([0.0, 0.0, approach_force_n])
+                if pressing and ex.phase is Phase.APPROACH
+                else tracker.prim.direction_vec * push_force_n
+                if pressing and tracker.prim is not None
+                else None
+            ),
             tripod_ready=req.mode is ControlMode.TRIPOD,
             tilt_deg=approach_tilt_deg if ex.phase is Phase.APPROACH else 0.0,
             standing=req.mode is not ControlMode.TRIPOD,
@@ -540,9 +547,24 @@ def test_contact_with_the_foot_on_its_path_does_not_end_the_approach() -> None:
     w, _ = world_with_box(0.05)
     tr = ScriptedTracker(w, [1.0])
     ex, _ = make(w, tr, Planner())
-    run(ex, tr, approach_contact_m=1.0, caught_holds_foot=False)
+    run(ex, tr, approach_contact_m=1.0, caught_holds_foot=False, approach_force_n=3.0)
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.CLEARED and rec.pushes == 1, rec.reason
+
+
+def test_a_pressing_contact_on_the_approach_stops_it_at_once() -> None:
+    """A shin caught on a tread nose presses (13 N on its first tick in the sim) before the foot
+    falls behind: the approach stops on that tick, not after the foot is held back."""
+    w, _ = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner())
+    run(ex, tr, approach_contact_m=1.0, caught_holds_foot=False, approach_force_n=13.0)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.NOT_CLEARED and rec.pushes == 0
+    assert "13 N estimated at the foot" in rec.reason, rec.reason
+    i = next(k for k, t in enumerate(ex.transitions) if t.target is Phase.APPROACH)
+    stop = ex.transitions[i + 1]
+    assert stop.target is Phase.RETREAT and stop.t_s - ex.transitions[i].t_s <= DT + 1e-9
 
 
 def test_planner_failure_ends_task_in_stance_and_run_continues() -> None:
