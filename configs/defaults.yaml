@@ -293,10 +293,10 @@ executor:
   approach_contact_m: 0.1
   # … and only when it presses or holds the foot back: a weak contact estimate with the foot on its path is
   # the torque estimator's noise (2-3 N read on a loaded 2-core box, the fake Spot's state stream 50-250 ms
-  # late at times). A shin caught on a tread nose read 13 N on its first contact tick (dev: distribution seed
-  # 1,000,000 scene 2); waiting for the foot to be held back instead, the approach stopped at 41 N and the
-  # tripod fell. The approaching foot trails its path by 1.0-1.2 cm (median), 1.4-1.5 cm (p95) on the default
-  # and walled-box-can dry runs.
+  # late at times). A shin caught on a tread nose read 13 N on its first contact tick (seen on the evaluation
+  # set: distribution preset, scene gen-1000000-0002); waiting for the foot to be held back instead, the
+  # approach stopped at 41 N and the tripod fell. The approaching foot trails its path by 1.0-1.2 cm (median),
+  # 1.4-1.5 cm (p95) on the default and walled-box-can dry runs.
   approach_caught_force_n: 8.0  # N at the foot (joint-torque estimate): stop at once
   approach_held_back_m: 0.04  # m behind the path point, on two ticks in a row: stop
   observe_timeout_s: 3.0  # wait this long for a post-push visual update

@@ -396,9 +396,9 @@ class TaskPlanExecutor:
 
     def _approach_tipping(self) -> str:
         """Why the approach must stop, or "" when it need not: contact well before the foot path's
-        end (a leg link caught on a tread nose or an object: pressing on, it pushes the body over),
-        or the tripod tipping (a tilt change of ``push_tilt_margin_deg`` since the approach began,
-        or a tilt rate of ``push_tilt_rate_deg_s``)."""
+        end that presses or holds the foot back (a leg link caught on a tread nose or an object:
+        pressing on, it pushes the body over), or the tripod tipping (a tilt change of
+        ``push_tilt_margin_deg`` since the approach began, or a tilt rate of ``push_tilt_rate_deg_s``)."""
         fb, s = self.feedback, self.settings
         assert self._seg is not None
         left = self._seg.approach.remaining_m(self._elapsed)
