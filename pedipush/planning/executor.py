@@ -282,6 +282,11 @@ class TaskPlanExecutor:
             self._finish_task(TaskOutcome.CLEARED, "already off the staircase (carried off by another push)")
             return
         prim = obj.primitive(task.direction)
+        self._task_start_xy = np.array(obj.box.center[:2])
+        if prim is None and obj.movability is not Movability.STATIC:
+            # the world changed since the plan (the object or a neighbour moved): the other side
+            if self._switch_direction(f"no {task.direction.value} primitive any more"):
+                return
         if obj.movability is Movability.STATIC or prim is None:
             self._finish_task(
                 TaskOutcome.MARKED_STATIC if obj.movability is Movability.STATIC else TaskOutcome.NOT_CLEARED,
@@ -289,7 +294,6 @@ class TaskPlanExecutor:
             )
             return
         self._prim = prim
-        self._task_start_xy = np.array(obj.box.center[:2])
         self._go(Phase.PLAN_SEGMENT, f"push {task.direction.value}, {prim.length_m:.2f} m primitive")
 
     def _on_plan_segment(self) -> None:
@@ -301,7 +305,8 @@ class TaskPlanExecutor:
             )
         except PlanningError as e:
             why = str(e)
-            if not (self._switch_direction(why) or self._chain(why) or self._defer(why)):
+            turn = f"no foot path for the push {self._rec.task.direction.value} ({why})"
+            if not (self._switch_direction(turn) or self._chain(why) or self._defer(why)):
                 self._fail_task_safely(f"no foot path: {e}")
             return
         pose = self._seg.body_pose
@@ -315,7 +320,8 @@ class TaskPlanExecutor:
 
     def _switch_direction(self, why: str) -> bool:
         """Before its first push, a task whose push no stance reaches (a static object takes the
-        footholds beside it) turns to the object's other primitive; True when it did."""
+        footholds beside it) or whose primitive is gone turns to the object's other primitive;
+        ``why`` says what failed. True when it did."""
         assert self._rec is not None
         rec = self._rec
         if rec.pushes or rec.switched or rec.task.explicit:
@@ -324,14 +330,10 @@ class TaskPlanExecutor:
         prim = self.world.get(rec.task.object_id).primitive(other)
         if prim is None or prim.length_m < self.settings.min_switch_primitive_m:
             return False
-        old = rec.task.direction.value
-        rec.task = replace(rec.task, direction=other, reason=f"push {old} had no foot path")
+        rec.task = replace(rec.task, direction=other, reason=why)
         rec.switched = True
         self._prim = prim
-        self._go(
-            Phase.PLAN_SEGMENT,
-            f"no foot path for the push {old} ({why}); trying push {other.value}, {prim.length_m:.2f} m primitive",
-        )
+        self._go(Phase.PLAN_SEGMENT, f"{why}; trying push {other.value}, {prim.length_m:.2f} m primitive")
         return True
 
     def _chain(self, why: str) -> bool:

@@ -673,3 +673,22 @@ def test_a_stall_without_force_is_not_a_movability_test() -> None:
     assert w.get(oid).movability is not Movability.STATIC
     assert ex.records[0].outcome is not TaskOutcome.MARKED_STATIC
     assert any("without the force to test the object" in t.reason for t in ex.transitions)
+
+
+def test_a_task_whose_primitive_is_gone_turns_to_the_other_side() -> None:
+    """The plan chose a push direction; by the task's turn that primitive is gone (the object or a
+    neighbour moved since): the task takes the other primitive instead of ending."""
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner())
+    ex.tick(0.0)  # START: the plan is made
+    assert ex.plan is not None
+    planned = ex.plan.tasks[0].direction
+    other = PushDirection.LEFT if planned is PushDirection.RIGHT else PushDirection.RIGHT
+    w.set_primitives(oid, tuple(p for p in w.get(oid).primitives if p.direction is not planned))
+    run(ex, tr)
+    rec = ex.records[0]
+    assert rec.task.direction is other and rec.switched
+    assert rec.outcome is TaskOutcome.CLEARED, rec.reason
+    want = f"no {planned.value} primitive any more; trying push {other.value}"
+    assert any(want in t.reason for t in ex.transitions), [t.reason for t in ex.transitions]
