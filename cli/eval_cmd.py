@@ -181,6 +181,7 @@ def _evaluate(
         DEFAULT_TRIAL_WALL_TIMEOUT_S,
         CampaignError,
         build_campaign,
+        finished_entries,
         generate_set,
         load_campaign,
         parse_modes,
@@ -241,6 +242,16 @@ def _evaluate(
     except CampaignError as e:
         raise fail(str(e)) from None
     except ConfigError:
+        raise
+    except KeyboardInterrupt:
+        # nothing is lost: the finished trials are on disk; report over them, then stop (exit 130)
+        done = list(finished_entries(directory, campaign).values())
+        if done:
+            write_outputs(directory, done, campaign)
+            console.print(
+                f"interrupted: report over the {len(done)} of {len(campaign.trials)} trials finished in "
+                f"{directory} (partial); finish with: pedipush eval --resume {directory}"
+            )
         raise
     results = write_outputs(directory, entries, campaign)
     _print_summary(results, directory)

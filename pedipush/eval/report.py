@@ -75,6 +75,9 @@ def render_markdown(results: dict[str, Any], title: str = "pedipush evaluation")
         f"{len(trials)} trials on {len({t['scene'] for t in trials})} scenes, modes: {', '.join(modes)}"
         f"{seed_note}" + (f", preset `{meta['preset']}`" if meta.get("preset") else "") + "."
     )
+    planned = meta.get("planned_trials")
+    if planned is not None and planned > len(trials):
+        lines += ["", f"**Partial**: {len(trials)} of the campaign's {planned} trials had finished."]
     lines += [
         "",
         "Closed loop = proprioceptive prediction (the method); open loop = the object predicted at "

@@ -101,7 +101,11 @@ def test_killed_eval_resumes_without_repeating_finished_trials(tmp_path: Path) -
     first = sorted((out / "trials").glob("*.json"))
     assert len(first) == 1
     kept = {p.name: p.read_bytes() for p in first}
-    assert not (out / "results.json").exists()
+    # the stop reports over what finished (nothing is lost), marked partial
+    partial = json.loads((out / "results.json").read_text())
+    validate_results(partial)
+    assert len(partial["trials"]) == 1 and partial["campaign"]["planned_trials"] == 2
+    assert "**Partial**: 1 of the campaign's 2 trials had finished." in (out / "report.md").read_text()
 
     res = subprocess.run(
         _cli("eval", "--resume", str(out)), env=_env(), cwd=tmp_path, capture_output=True, text=True, timeout=600
