@@ -257,7 +257,7 @@ class MismatchModel:
             self._phi = self._phi + a * (raw - self._phi)
         phi = self._phi
         if since_lift_s < s.mismatch_settle_s:
-            return np.asarray(res - np.einsum("jk,jk->j", phi, self.theta))
+            return self.held(res)
         tau = s.mismatch_warmup_tau_s if since_lift_s < s.mismatch_warmup_s else s.mismatch_memory_s
         # Kalman update of a random-walk parameter; the covariance never exceeds the prior
         for j in range(3):
@@ -276,7 +276,7 @@ class MismatchModel:
             gain = pj @ x / var
             self.theta[j] += gain * innovation
             self.cov[j] = pj - np.outer(gain, x @ pj)
-        return np.asarray(res - np.einsum("jk,jk->j", phi, self.theta))
+        return self.held(res)
 
 
 def threshold_from_noise(norms: npt.ArrayLike, settings: ContactSettings) -> float:

@@ -403,23 +403,24 @@ class TaskPlanExecutor:
         ``push_tilt_margin_deg`` since the approach began, or a tilt rate of ``push_tilt_rate_deg_s``)."""
         fb, s = self.feedback, self.settings
         assert self._seg is not None
-        left = self._seg.approach.remaining_m(self._elapsed)
-        lag = (
-            math.inf
-            if fb.foot_position is None
-            else float(np.linalg.norm(self._seg.approach.at(self._elapsed) - fb.foot_position))
-        )
-        force = 0.0 if fb.foot_force is None else float(np.linalg.norm(fb.foot_force))
         # caught: contact that presses (at once) or holds the foot back from its path (two ticks);
         # a weak contact estimate with the foot on its path is the torque estimator's noise
-        early = fb.in_contact and left > s.approach_contact_m
-        held = early and lag > s.approach_held_back_m
-        self._caught_ticks = self._caught_ticks + 1 if held else 0
-        if (early and force >= s.approach_caught_force_n) or self._caught_ticks >= APPROACH_CAUGHT_TICKS:
-            return (
-                f"the leg touched something {left * 100:.0f} cm before the push's contact point "
-                f"({force:.0f} N estimated at the foot, the foot {lag * 100:.0f} cm behind its path)"
+        left = self._seg.approach.remaining_m(self._elapsed) if fb.in_contact else 0.0
+        if left > s.approach_contact_m:
+            lag = (
+                math.inf
+                if fb.foot_position is None
+                else float(np.linalg.norm(self._seg.approach.at(self._elapsed) - fb.foot_position))
             )
+            force = 0.0 if fb.foot_force is None else float(np.linalg.norm(fb.foot_force))
+            self._caught_ticks = self._caught_ticks + 1 if lag > s.approach_held_back_m else 0
+            if force >= s.approach_caught_force_n or self._caught_ticks >= APPROACH_CAUGHT_TICKS:
+                return (
+                    f"the leg touched something {left * 100:.0f} cm before the push's contact point "
+                    f"({force:.0f} N estimated at the foot, the foot {lag * 100:.0f} cm behind its path)"
+                )
+        else:
+            self._caught_ticks = 0
         t_prev, tilt_prev, tilt0 = self._approach_tilt
         tilt = fb.tilt_deg
         dt = self._now - t_prev
