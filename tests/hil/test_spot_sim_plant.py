@@ -111,7 +111,12 @@ def test_walk_hold_and_depth_through_the_api(sim_spot) -> None:
     assert frame is not None and len(frame) > 10000
     z = frame.points[:, 2]
     print(f"body depth cloud: {len(frame)} points, z {z.min():.3f} … {z.max():.3f} m")
-    assert np.percentile(np.abs(z), 5) < 0.02  # flat ground is seen at odom z ≈ 0 …
+    # flat ground is seen at odom z ≈ 0 and nothing below it (a wrong odom transform shifts or
+    # tilts it); its share of the view depends on where the walk stopped (0.37-0.43 m seen: at
+    # 0.43 m under 5 % of the points are ground)
+    ground = int((np.abs(z) < 0.02).sum())
+    print(f"ground points (|z| < 2 cm): {ground}, lowest 0.1 %: {np.percentile(z, 0.1):.3f} m")
+    assert ground > 1000 and np.percentile(z, 0.1) > -0.05
     assert z.max() > 0.1  # … and so are the stairs ahead
 
 
