@@ -51,6 +51,29 @@ def support_height(
     return k, stair.tread_height(k)
 
 
+def seen_depth(points: FloatArray, stair: Staircase) -> tuple[float, bool]:
+    """What a cluster's own points show of its depth (stair x): their extent (EXTENT_PCT, as
+    :func:`stair_aligned_box` measures it before any completion) and whether its top face was
+    seen (the top band at least GRAZING_TOP_DEPTH_M deep). A box deeper than that extent was
+    completed behind a hidden top: its back is a guess, not a measurement."""
+    if len(points) == 0:
+        raise ValueError("cannot measure an empty cloud")
+    x = (points[:, :2] - stair.origin[:2]) @ rot2(stair.yaw)[:, 0]
+    x0, x1 = percentile1d(x, EXTENT_PCT)
+    z = points[:, 2]
+    top = percentile1d(z, (TOP_PCT,))[0]
+    return float(x1 - x0), _top_depth(x, z, top) >= GRAZING_TOP_DEPTH_M
+
+
+def _top_depth(x: FloatArray, z: FloatArray, top: float) -> float:
+    """Depth (stair x, TOP_DEPTH_PCT) of the top face's points: those within TOP_BAND_M of ``top``."""
+    top_pts = z > top - TOP_BAND_M
+    if top_pts.sum() < 2:
+        return 0.0
+    t90, t10 = percentile1d(x[top_pts], TOP_DEPTH_PCT)
+    return t90 - t10
+
+
 def stair_aligned_box(
     points: FloatArray,
     stair: Staircase | None,
@@ -84,12 +107,7 @@ def stair_aligned_box(
     y_mid = (y0 + y1) / 2
     k, sz = support_height(stair, ground_z, median1d(xy[lowest, 0]), median1d(xy[lowest, 1]), y_mid)
     gap = z2 - sz
-    top_pts = z > top - TOP_BAND_M
-    if top_pts.sum() >= 2:
-        t90, t10 = percentile1d(xy[top_pts, 0], TOP_DEPTH_PCT)
-        top_depth = t90 - t10
-    else:
-        top_depth = 0.0
+    top_depth = _top_depth(xy[:, 0], z, top)
     hidden_top = sensor_z is not None and (
         sensor_z < top or (sensor_z < top + GRAZING_ABOVE_M and top_depth < GRAZING_TOP_DEPTH_M)
     )

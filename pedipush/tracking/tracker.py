@@ -12,7 +12,7 @@ from typing import Any, TypeVar, cast
 import numpy as np
 import numpy.typing as npt
 
-from pedipush.perception.boxes import stair_aligned_box
+from pedipush.perception.boxes import seen_depth, stair_aligned_box
 from pedipush.tracking.association import GateTarget, associate
 from pedipush.tracking.detection import Detection, union_box
 from pedipush.tracking.object_filter import ObjectFilter
@@ -59,6 +59,9 @@ MERGED_EXTENT_PCT = (0.5, 99.5)
 HEIGHT_GROWTH_TOL_M = 0.04
 #: a height-bounded view keeps at least this many points, else it is used as it came
 MIN_BOUNDED_POINTS = 20
+#: a view's box deeper (stair x) than its own points by more than this was completed behind a
+#: hidden top: perception guessed its depth from its lateral size (m)
+COMPLETED_DEPTH_TOL_M = 0.01
 
 
 def _locked(fn: F) -> F:
@@ -124,6 +127,7 @@ class _Track:
     reported: bool = False  # lost / off_staircase already reported
     reobserve: ReobservationRequest | None = None
     height_m: float | None = None  # tallest view before any push (what confident views showed)
+    depth_m: float | None = None  # deepest view (stair x) that saw the top face, not a completed guess
     pushed: bool = False
 
 
@@ -361,7 +365,7 @@ class Tracker:
             rep.matched.append((obj.id, "during_push"))
             return
         view = det.box
-        det = self._height_bounded(obj, t, det)
+        det = self._depth_bounded(t, self._height_bounded(obj, t, det))
         seed = target.center - obj.box.center
         merge = merge_cloud(obj.cloud, det.points, seed, self.cfg)
         if merge.accepted:
@@ -467,6 +471,30 @@ class Tracker:
         )
         return replace(det, box=box, points=pts)
 
+    def _depth_bounded(self, t: _Track, det: Detection) -> Detection:
+        """A view whose top the camera could not see has a guessed depth (perception completes it
+        up to the lateral size); once a view that saw the top showed how deep the object is, the
+        guess gives way to it: the completed back is cut to that depth (never into the view's own
+        points). Otherwise the model box, a union with every view, keeps the guess, and views that
+        alternate between seeing the top and not make it jump by the difference."""
+        s = self._stairs()
+        if s is None or len(det.points) == 0:
+            return det
+        shown, top_seen = seen_depth(det.points, s)
+        view = float(det.box.size[0])
+        if view <= shown + COMPLETED_DEPTH_TOL_M:  # not completed: the view measured its depth
+            if top_seen:
+                t.depth_m = max(t.depth_m or 0.0, view)
+            return det
+        if t.depth_m is None or view <= t.depth_m + COMPLETED_DEPTH_TOL_M:
+            return det
+        depth = max(shown, t.depth_m)
+        axis = np.array([np.cos(det.box.yaw), np.sin(det.box.yaw), 0.0])  # completion extends +x
+        center = det.box.center + axis * (depth - view) / 2  # the front face stays
+        size = np.array([depth, det.box.size[1], det.box.size[2]])
+        log.debug("object view: completed depth %.2f m cut to the %.2f m seen", view, depth)
+        return replace(det, box=OrientedBox(center, size, det.box.yaw))
+
     def _new_object(self, det: Detection, stamp_s: float, rep: _Report) -> None:
         for oid, t in self._tracks.items():
             if t.push is not None and oid in self.world:
@@ -498,7 +526,9 @@ class Tracker:
         )
         if det.primitives and not det.static:
             obj = self.world.set_primitives(obj.id, det.primitives)
-        self._track(obj).height_m = float(det.box.size[2])
+        t = self._track(obj)
+        t.height_m = float(det.box.size[2])
+        self._depth_bounded(t, det)  # a first view that saw the top sets the depth
         rep.created.append(obj.id)
 
     def _missed(

@@ -5,13 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from tracking_scenes import CAMERA, STAIRS, box_at, detect, foot_at, primitive, sensor_pose, world
+from tracking_scenes import CAMERA, STAIRS, box_at, detect, foot_at, primitive, sensor_pose, surface_cloud, world
 
 from pedipush.perception.boxes import stair_aligned_box
 from pedipush.tracking.detection import Detection
 from pedipush.tracking.settings import TrackingConfig
 from pedipush.tracking.tracker import Tracker, TrackingReport
-from pedipush.world import ObjectStatus, PrimitiveEnd, PushDirection
+from pedipush.world import ObjectStatus, OrientedBox, PrimitiveEnd, PushDirection
 
 N = 5
 
@@ -170,3 +170,35 @@ def test_two_neighbours_merged_into_one_cluster_keep_their_own_boxes() -> None:
         assert obj.status is ObjectStatus.VISIBLE
         assert np.linalg.norm(obj.box.center[:2] - box.center[:2]) < 0.02
         assert obj.box.size[1] < sizes[oid][1] + 0.02  # not grown over the neighbour
+
+
+def _view(box: OrientedBox, pose: np.ndarray, seed: int) -> Detection:
+    """Perception's detection of ``box`` from ``pose``: completed in depth when the camera is below its top."""
+    pts = surface_cloud(box, pose, 2000, rng=np.random.default_rng(seed))
+    return Detection(stair_aligned_box(pts, STAIRS, 0.0, sensor_z=float(pose[2, 3]))[0], pts)
+
+
+def test_a_completed_depth_gives_way_to_the_depth_a_view_of_the_top_showed() -> None:
+    """A box seen alternately from above its top (depth measured) and from below it (only the front
+    face: perception completes the depth up to the tread's back, 0.28 m for a 0.12 m deep box)
+    keeps the measured depth; before, the model jumped 7 cm back and forth with every other view.
+    A box never seen from above keeps perception's guess."""
+    true = box_at(0.0, x_stair=0.08, size=np.array([0.12, 0.36, 0.2]))
+    high, low = sensor_pose(), sensor_pose(body_z=0.15)
+    assert low[2, 3] < true.top_z < high[2, 3]
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    for k, pose in enumerate([high, low] * 4):
+        view = _view(true, pose, k)
+        if pose is low:
+            assert view.box.size[0] > 0.25  # completed
+        tr.update([view], 0.1 * k, pose)
+        (obj,) = w.objects()
+        assert obj.box.size[0] < 0.14, (k, obj.box.size)
+        assert abs(obj.box.center[0] - true.center[0]) < 0.01, (k, obj.box.center)
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    for k in range(3):
+        tr.update([_view(true, low, k)], 0.1 * k, low)
+    (obj,) = w.objects()
+    assert obj.box.size[0] > 0.25  # nothing measured its depth: the guess stands
