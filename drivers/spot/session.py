@@ -479,5 +479,8 @@ class SpotSession:
             if self.time_sync is not None and not self.time_sync.stopped:
                 self.time_sync.stop()
             self.time_sync = None
+            # leaving the Robot's context is the SDK's own teardown: it also stops the token
+            # refresher thread, which shutdown() (channels only) leaves running
+            self.robot.__exit__(None, None, None)
             self.robot.shutdown()
             self.robot = None

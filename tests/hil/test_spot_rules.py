@@ -62,6 +62,9 @@ def raw_updates(
     from bosdyn.api import robot_command_pb2
     from bosdyn.util import seconds_to_duration, set_timestamp_from_now
 
+    # held once, as the driver does: Robot.time_sync restarts a stopped thread on every access, and
+    # grpc may still pull from this generator after close_client has stopped it
+    time_sync = robot.time_sync
     for i in range(n):
         req = robot_command_pb2.JointControlStreamRequest()
         set_timestamp_from_now(req.header.request_timestamp)
@@ -73,7 +76,7 @@ def raw_updates(
         u.position.extend(Q.tolist())
         u.velocity.extend([0.0] * 12)
         u.load.extend([0.0] * 12)
-        u.end_time.CopyFrom(robot.time_sync.robot_timestamp_from_local_secs(time.time() + 0.25))
+        u.end_time.CopyFrom(time_sync.robot_timestamp_from_local_secs(time.time() + 0.25))
         u.extrapolation_duration.CopyFrom(seconds_to_duration(0.005))
         u.user_command_key = key0 + i
         yield req
