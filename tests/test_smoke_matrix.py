@@ -44,6 +44,12 @@ OUTLIVING_THREADS = ("zed-rays", "token_manager")
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
 
+def _target_name(t: threading.Thread) -> str:
+    """``module.qualname`` of a live thread's target (Thread keeps it until its run ends)."""
+    fn = getattr(t, "_target", None)
+    return f"{getattr(fn, '__module__', '?')}.{getattr(fn, '__qualname__', '?')}" if fn is not None else "?"
+
+
 @pytest.fixture(scope="module")
 def tiny_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A tiny TorchScript policy (one hidden layer, zero output: it holds its default pose)."""
@@ -162,4 +168,5 @@ def test_backend_policy_scene_builds_steps_and_tears_down(
         and not isinstance(t, threading._DummyThread)
         and not t.name.startswith(OUTLIVING_THREADS)
     ]
-    assert not left, [t.name for t in left]
+    # name and target of each thread left (a flake in one full-suite run left an unnamed "_run")
+    assert not left, [f"{t.name}: {_target_name(t)}" for t in left]
