@@ -37,6 +37,7 @@ from sim_backend import names
 from sim_backend.kinematics import PlantKinematics
 from sim_backend.locomotion import KinematicWalker
 from sim_backend.plant import PlantParameters
+from sim_backend.sensing import tilted_quat
 from sim_backend.spot_model import DESCRIPTION, actuator_ids, joint_dof_adr, joint_qpos_adr, root_adr
 from sim_backend.standing import StandingController
 from sim_backend.world import Controller, SimWorld
@@ -310,13 +311,7 @@ class SimRobot(ContextLifecycle):
         tilt_err = self._imu_bias + self.rng.normal(0.0, np.radians(c.imu_attitude_noise_deg), 2)
         q_true = np.zeros(4)
         mujoco.mju_mat2Quat(q_true, np.ascontiguousarray(pose[:3, :3]).ravel())
-        angle = float(np.hypot(tilt_err[0], tilt_err[1]))
-        q_err = np.array([1.0, 0.0, 0.0, 0.0])
-        if angle > 0:  # a tilt error about a horizontal world axis
-            q_err[0] = np.cos(angle / 2)
-            q_err[1:3] = np.sin(angle / 2) * tilt_err / angle
-        quat = np.zeros(4)
-        mujoco.mju_mulQuat(quat, q_err, q_true)
+        quat = tilted_quat(q_true, tilt_err)
         rot9 = np.zeros(9)
         mujoco.mju_quat2Mat(rot9, quat)
         r_est = rot9.reshape(3, 3)

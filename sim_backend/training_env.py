@@ -12,6 +12,7 @@ import numpy as np
 from hal.types import LEG_NAMES, NUM_JOINTS, BodyState, FloatArray, JointState, RobotState
 from pedipush.config import RobotConfig, SimConfig
 from sim_backend import names
+from sim_backend.sensing import tilted_quat
 from sim_backend.spot_model import (
     actuator_ids,
     joint_dof_adr,
@@ -39,7 +40,9 @@ class TrainingEnvSettings:
 
     Defaults follow shared/REFERENCE.md (Isaac Lab Spot practice): friction 0.6–1.0, added base
     mass −1…+3 kg, link masses ×0.9–1.1, motor strength ×0.9–1.1; foot forces ±50 N held
-    2–4 s on the manipulating foot instead of simulated object contact.
+    2–4 s on the manipulating foot instead of simulated object contact. Joint damping, Coulomb
+    friction and the joint-command latency are drawn from the sim plant's ranges (the shipped
+    scenes' ``randomize.robot``), and the body state carries the plant's IMU and odometry noise.
     """
 
     num_envs: int = 8
@@ -55,18 +58,28 @@ class TrainingEnvSettings:
     base_mass_add_kg: tuple[float, float] = (-1.0, 3.0)
     link_mass_scale: tuple[float, float] = (0.9, 1.1)
     motor_strength: tuple[float, float] = (0.9, 1.1)
+    joint_damping: tuple[float, float] = (0.0, 0.3)  # N·m·s/rad added per joint
+    joint_friction_nm: tuple[float, float] = (0.0, 0.5)  # Coulomb, per joint
+    command_latency_s: tuple[float, float] = (0.005, 0.02)  # a command reaches the actuators this late
     foot_force_max_n: float = 50.0  # per axis, on the disturbed (manipulating) foot
     foot_force_hold_s: tuple[float, float] = (2.0, 4.0)
     foot_force_zero_prob: float = 0.3  # a drawn force is zero this often (quiet spells)
     max_tilt_deg: float = 30.0  # termination
     encoder_noise_rad: float = 1e-4  # as SimConfig (the plant's sensor model)
     joint_torque_noise_nm: float = 0.2
+    imu_attitude_noise_deg: float = 0.05
+    imu_attitude_bias_deg: float = 0.2  # ± roll/pitch, drawn per episode
+    gyro_noise_rad_s: float = 0.005
+    body_velocity_noise_m_s: float = 0.01
 
     @classmethod
     def from_sim(cls, sim: SimConfig, **kw: object) -> TrainingEnvSettings:
         """Settings with the sim plant's timestep and sensor noise."""
-        base: dict[str, object] = {"timestep_s": sim.timestep_s, "encoder_noise_rad": sim.encoder_noise_rad,
-                                   "joint_torque_noise_nm": sim.joint_torque_noise_nm}  # fmt: skip
+        base: dict[str, object] = {
+            k: getattr(sim, k)
+            for k in ("timestep_s", "encoder_noise_rad", "joint_torque_noise_nm", "imu_attitude_noise_deg",
+                      "imu_attitude_bias_deg", "gyro_noise_rad_s", "body_velocity_noise_m_s")
+        }  # fmt: skip
         base.update(kw)
         return cls(**base)  # type: ignore[arg-type]
 
@@ -110,6 +123,9 @@ class _Episode:
     force: FloatArray = field(default_factory=lambda: np.zeros(3))
     force_until_s: float = 0.0
     disturbed_leg: int | None = None
+    latency_steps: int = 0  # physics steps the previous command still acts after a new one
+    imu_bias: FloatArray = field(default_factory=lambda: np.zeros(2))
+    command: tuple[FloatArray, ...] | None = None  # the last one applied
 
 
 class PedipulationTrainingEnv:
@@ -178,7 +194,12 @@ class PedipulationTrainingEnv:
         model.body_mass[base] *= ratio
         model.body_inertia[base] *= ratio
         model.actuator_gear[:, 0] *= self._u(s.motor_strength)
-        return _Episode(model, mujoco.MjData(model), terrain)
+        dof = joint_dof_adr(model)
+        model.dof_damping[dof] += self.rng.uniform(*s.joint_damping, NUM_JOINTS)
+        model.dof_frictionloss[dof] = self.rng.uniform(*s.joint_friction_nm, NUM_JOINTS)
+        latency = min(round(self._u(s.command_latency_s) / s.timestep_s), self.decimation - 1)
+        bias = self.rng.uniform(-1.0, 1.0, 2) * math.radians(s.imu_attitude_bias_deg)
+        return _Episode(model, mujoco.MjData(model), terrain, latency_steps=latency, imu_bias=bias)
 
     def _start(self, i: int) -> None:
         ep = self.episodes[i]
@@ -190,6 +211,7 @@ class PedipulationTrainingEnv:
         kp = np.array(self.robot.kp.per_joint())
         kd = np.array(self.robot.kd.per_joint())
         self._apply(ep, q[7:], np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS), kp, kd)
+        ep.command = None
         mujoco.mj_forward(m, d)
         ep.force[:] = 0.0
         ep.force_until_s = 0.0
@@ -204,6 +226,7 @@ class PedipulationTrainingEnv:
     def _apply(self, ep: _Episode, position: FloatArray, velocity: FloatArray, load: FloatArray,
                kp: FloatArray, kd: FloatArray) -> None:  # fmt: skip
         m, d = ep.model, ep.data
+        ep.command = (position, velocity, load, kp, kd)
         m.actuator_biasprm[self._act, 1] = -kp
         m.actuator_biasprm[self._act, 2] = -kd
         d.ctrl[self._act] = kp * position + kd * velocity + load
@@ -246,9 +269,13 @@ class PedipulationTrainingEnv:
         tilt = np.zeros(n)
         torque = np.zeros((n, NUM_JOINTS))
         for i, ep in enumerate(self.episodes):
-            self._apply(ep, position[i], velocity[i], load[i], kp_n[i], kd_n[i])
             self._disturb(ep)
-            mujoco.mj_step(ep.model, ep.data, nstep=self.decimation)
+            late = ep.latency_steps if ep.command is not None else 0
+            if late:  # the previous command acts until the new one arrives
+                self._apply(ep, *ep.command)  # type: ignore[misc]
+                mujoco.mj_step(ep.model, ep.data, nstep=late)
+            self._apply(ep, position[i], velocity[i], load[i], kp_n[i], kd_n[i])
+            mujoco.mj_step(ep.model, ep.data, nstep=self.decimation - late)
             trunk[i] = self._trunk_contact(ep)
             tilt[i] = math.degrees(math.acos(float(np.clip(ep.data.xmat[self._base, 8], -1.0, 1.0))))
             torque[i] = ep.data.actuator_force[self._act]
@@ -266,16 +293,21 @@ class PedipulationTrainingEnv:
 
     # ------------------------------------------------------------------ what the robot reports
     def state(self, i: int) -> RobotState:
-        """What a real Spot gives: noisy encoders and loads, odometry pose and twist (no drift)."""
+        """What a real Spot gives: noisy encoders and loads, odometry pose (no drift) with the IMU's
+        roll/pitch error, noisy twist."""
         ep = self.episodes[i]
         d, s = ep.data, self.s
         enc = s.encoder_noise_rad
         q = d.qpos[self._qadr] + self.rng.normal(0.0, enc, NUM_JOINTS)
         qd = d.qvel[self._dadr] + self.rng.normal(0.0, enc * 333.0, NUM_JOINTS)
         load = d.actuator_force[self._act] + self.rng.normal(0.0, s.joint_torque_noise_nm, NUM_JOINTS)
-        r = d.xmat[self._base].reshape(3, 3)
-        body = BodyState(d.qpos[self._rq : self._rq + 3].copy(), d.qpos[self._rq + 3 : self._rq + 7].copy(),
-                         d.qvel[self._rv : self._rv + 3].copy(), r @ d.qvel[self._rv + 3 : self._rv + 6])  # fmt: skip
+        tilt_err = ep.imu_bias + self.rng.normal(0.0, math.radians(s.imu_attitude_noise_deg), 2)
+        quat = tilted_quat(d.qpos[self._rq + 3 : self._rq + 7], tilt_err)
+        rot9 = np.zeros(9)
+        mujoco.mju_quat2Mat(rot9, quat)
+        lin = d.qvel[self._rv : self._rv + 3] + self.rng.normal(0.0, s.body_velocity_noise_m_s, 3)
+        gyro = d.qvel[self._rv + 3 : self._rv + 6] + self.rng.normal(0.0, s.gyro_noise_rad_s, 3)
+        body = BodyState(d.qpos[self._rq : self._rq + 3].copy(), quat, lin, rot9.reshape(3, 3) @ gyro)
         return RobotState(float(d.time), JointState(q, qd, load), body, self._foot_contacts(ep))
 
     def _foot_contacts(self, ep: _Episode) -> tuple[bool, bool, bool, bool]:

@@ -14,6 +14,7 @@ import numpy as np
 from hal.types import LEG_NAMES, FloatArray, RobotState
 from pedipush.config import DEFAULT_SCENE, PedipushConfig, load_scene
 from pedipush.control.contact import ContactEstimate, ResidualContactEstimator
+from pedipush.control.learned import LIFT_HEIGHT_M, READY_AFTER_S, STANDING_AFTER_S
 from pedipush.control.model_based import LIFTED_PHASES, ModelBasedPedipulator, Phase
 from pedipush.control.observation import ObservationBuilder, staircase_terrain
 from pedipush.control.pedipulator import JointLimits, Pedipulator
@@ -29,12 +30,10 @@ log = logging.getLogger(__name__)
 
 LIFTED = LIFTED_PHASES
 PUSH_HEIGHT_M = 0.07  # foot centre above the tread (shared/REFERENCE.md)
-#: A policy without observable phases (learned): the sweep starts this long after the request
-#: (the model-based controller's shift + unload + lift take 1.7 s) and the run ends this long
-#: after the release; it must then stand on all four feet.
-OPAQUE_LIFT_WAIT_S = 1.9
-OPAQUE_SETTLE_S = 3.5
-LIFT_HEIGHT_M = 0.06  # lifted rest point above the rest foot (as the model-based lift)
+#: A policy without observable phases (learned): the sweep starts READY_AFTER_S after the
+#: request and the run ends STANDING_AFTER_S after the release; it must then stand on four feet.
+OPAQUE_LIFT_WAIT_S = READY_AFTER_S
+OPAQUE_SETTLE_S = STANDING_AFTER_S
 
 
 @dataclass
@@ -80,8 +79,8 @@ class ControlSim:
         self.world.add_controller(self._estimate, self.cfg.control.contact.rate_hz, "contact")
 
     def _estimate(self, _t: float) -> None:
+        st = self.robot.read_state()  # the sim's sensor model: the plant's work, not timed
         c0, u0 = time.perf_counter(), time.thread_time()
-        st = self.robot.read_state()
         self.estimator.set_leg(self.swing_leg)
         self.latest = self.estimator.update(st)
         self._est_s = time.perf_counter() - c0
@@ -92,11 +91,12 @@ class ControlSim:
     def tick(self, target: FloatArray | None, leg: str | None) -> tuple[RobotState, ContactEstimate]:
         """Advance one control period, then state → (latest) contact estimate → policy → command.
 
-        The tick time recorded adds the estimator update that ran at the same instant."""
+        The tick time recorded adds the estimator update that ran at the same instant; reading
+        the state (the sim's sensor model, on a robot a message already received) is not in it."""
         w = self.world
         w.advance_to(w.time_s + self.dt)
-        c0, u0 = time.perf_counter(), time.thread_time()
         st = self.robot.read_state()
+        c0, u0 = time.perf_counter(), time.thread_time()
         est = self.latest
         obs = self.builder.build(st, target, leg)
         cmd = self.policy.act(obs)

@@ -18,6 +18,19 @@ from pedipush.control.settings import LearnedSettings
 
 log = logging.getLogger(__name__)
 
+#: A learned policy reports no phases. Its foot is taken as off the ground this long after the
+#: tripod request (the expert it imitates shifts and unloads for 1.2 s, then lifts; the contact
+#: estimator then watches the leg and warms up), as lifted and ready for a moving foot target
+#: after READY_AFTER_S (training holds the target at the lifted rest point for 1.8–2.3 s: the
+#: expert's shift + unload + lift take 1.7 s), and as back on four feet STANDING_AFTER_S after
+#: the request clears (training leaves ≥ 3.5 s for the put-down).
+LIFTED_AFTER_S = 1.25
+READY_AFTER_S = 1.9
+STANDING_AFTER_S = 3.5
+#: Until READY_AFTER_S its foot target is the lifted rest point: the foot where it stood at
+#: the request, this much higher (the expert's lift; the target its training episodes hold).
+LIFT_HEIGHT_M = 0.06
+
 _JOINT_TERMS = ("joint_pos", "joint_vel", "last_action")
 
 

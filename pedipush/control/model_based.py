@@ -45,7 +45,8 @@ def smoothstep(s: float) -> float:
     return s * s * (3.0 - 2.0 * s)
 
 
-def _rate_limit(cur: FloatArray, goal: FloatArray, max_step: float) -> FloatArray:
+def rate_limit(cur: FloatArray, goal: FloatArray, max_step: float) -> FloatArray:
+    """``cur`` moved toward ``goal`` by at most ``max_step`` (m)."""
     d = goal - cur
     n = float(np.linalg.norm(d))
     return goal.copy() if n <= max_step else cur + d * (max_step / n)
@@ -187,11 +188,11 @@ class ModelBasedPedipulator:
                 self._return_path(i)
                 self._enter(Phase.RETURN, t)
             elif target is not None:
-                self.swing_ref = _rate_limit(self.swing_ref, np.asarray(target), s.max_foot_speed_m_s * dt)
+                self.swing_ref = rate_limit(self.swing_ref, np.asarray(target), s.max_foot_speed_m_s * dt)
         elif self.phase is Phase.RETURN:
             assert self.swing_ref is not None
             goal = self._return_wp[0]
-            self.swing_ref = _rate_limit(self.swing_ref, goal, s.max_foot_speed_m_s * dt)
+            self.swing_ref = rate_limit(self.swing_ref, goal, s.max_foot_speed_m_s * dt)
             if np.linalg.norm(self.swing_ref - goal) < 1e-6 and len(self._return_wp) > 1:
                 self._return_wp.pop(0)
             elif np.linalg.norm(self.swing_ref - goal) < 1e-6 and abs(self._yaw_off) < 0.01:

@@ -12,6 +12,8 @@ from hal.errors import CommandRejectedError, StaleDataError
 from hal.protocols import Robot
 from hal.types import RobotState, WalkState, WalkStatus, quat_yaw, tilt_deg
 from pedipush.control.contact import ResidualContactEstimator
+from pedipush.control.learned import LIFT_HEIGHT_M, LIFTED_AFTER_S, READY_AFTER_S, STANDING_AFTER_S
+from pedipush.control.model_based import rate_limit
 from pedipush.control.observation import ObservationBuilder
 from pedipush.control.pedipulator import Pedipulator
 from pedipush.control.rigid_body import RigidBodyModel
@@ -23,9 +25,9 @@ log = logging.getLogger(__name__)
 
 #: a body tilt beyond this is a fall
 FALL_TILT_DEG = 40.0
-#: policies without phases (learned) are taken as ready / standing after these times
-READY_AFTER_S = 1.5
-STANDING_AFTER_S = 1.0
+#: a phase-less policy's foot target below its lift point within this of the rest foot is the
+#: path's lift-off / touch-down (see ControlTask._foot_target)
+REST_RADIUS_M = 0.04
 #: singular values below this share of the largest are ignored when the foot force is solved
 #: from the leg's joint torques (a stretched leg cannot sense force along itself)
 FORCE_RCOND = 0.05
@@ -62,7 +64,11 @@ class ControlTask:
         request: Callable[[], ControlRequest],
         policy_every: int = 1,
         on_state: Callable[[RobotState], None] | None = None,
+        foot_speed_m_s: float = 0.4,
     ) -> None:
+        """``foot_speed_m_s``: a policy without phases gets a foot reference that starts at the
+        lifted rest point and moves toward the request at most this fast (what the model-based
+        controller does with its own reference: control.model_based.max_foot_speed_m_s)."""
         self.robot, self.policy, self.estimator = robot, policy, estimator
         self.builder, self.rigid = builder, rigid
         self.request = request
@@ -77,6 +83,10 @@ class ControlTask:
         self._walk_status = WalkStatus(WalkState.IDLE)
         self._mode: ControlMode | None = None
         self._mode_t0 = 0.0
+        self.foot_speed_m_s = foot_speed_m_s
+        self._foot_ref: FloatArray | None = None  # a phase-less policy's foot target
+        self._foot_ref_t = 0.0
+        self._rest_foot = np.zeros(3)  # where that foot stood at the tripod request
         self._leg: str | None = None
         self.policy_every = max(1, int(policy_every))
         self._tick = 0
@@ -114,6 +124,7 @@ class ControlTask:
             return
         if req.mode is not self._mode or req.leg != self._leg:
             self._mode, self._leg, self._mode_t0 = req.mode, req.leg, now_s
+            self._foot_ref = None
         if req.mode is ControlMode.WALK:
             if policy_tick:
                 self._walk(req)
@@ -127,8 +138,11 @@ class ControlTask:
             policy_tick = True
         leg = req.leg if req.mode is ControlMode.TRIPOD else None
         # the estimator watches the leg that is really off the ground (before lift-off the
-        # foot's ground reaction would read as contact); policies without phases: the request
-        lifted = getattr(self.policy, "swing_leg", leg) if leg is not None else None
+        # foot's ground reaction would read as contact); a policy without phases: the requested
+        # leg once its foot is taken as off the ground (LIFTED_AFTER_S)
+        lifted = None
+        if leg is not None:
+            lifted = getattr(self.policy, "swing_leg", leg if now_s - self._mode_t0 >= LIFTED_AFTER_S else None)
         self.estimator.set_leg(lifted)
         if state.stamp_s > self._estimated_s:  # a stream sample may be read twice (robot jitter)
             est = self.estimator.update(state)
@@ -139,7 +153,7 @@ class ControlTask:
             self.repeated_states += 1
         if not policy_tick:
             return
-        obs = self.builder.build(state, req.foot_target if leg else None, leg)
+        obs = self.builder.build(state, self._foot_target(state, req, leg, now_s), leg)
         try:
             self.robot.send_joint_command(self.policy.act(obs))
         except CommandRejectedError as e:
@@ -164,6 +178,30 @@ class ControlTask:
             ready and req.mode is ControlMode.TRIPOD,
             standing and req.mode is ControlMode.STAND,
         )
+
+    def _foot_target(self, state: RobotState, req: ControlRequest, leg: str | None, now_s: float) -> FloatArray | None:
+        """The request's foot target. A policy without phases gets the lifted rest point until it
+        is taken as ready (the target its training held during the lift), then a reference moving
+        from there toward the request at ``foot_speed_m_s``. The path's lift-off and touch-down
+        segments (below the lift point, above the rest foot) are the policy's own lift and
+        put-down, as for the model-based controller: the reference stays at the lift point."""
+        if leg is None:
+            return None
+        if hasattr(self.policy, "phase"):
+            return req.foot_target
+        if self._foot_ref is None:
+            q = self.rigid.config(state.body.position, state.body.quaternion, state.joints.position)
+            self._rest_foot = np.asarray(self.rigid.foot_positions(q)[("fl", "fr").index(leg)])
+            self._foot_ref = self._rest_foot + np.array([0.0, 0.0, LIFT_HEIGHT_M])
+        elif now_s - self._mode_t0 >= READY_AFTER_S and req.foot_target is not None:
+            lift = self._rest_foot + np.array([0.0, 0.0, LIFT_HEIGHT_M])
+            goal = np.asarray(req.foot_target, dtype=np.float64)
+            if goal[2] < lift[2] and np.linalg.norm(goal[:2] - lift[:2]) < REST_RADIUS_M:
+                goal = lift
+            step = self.foot_speed_m_s * (now_s - self._foot_ref_t)
+            self._foot_ref = rate_limit(self._foot_ref, goal, step)
+        self._foot_ref_t = now_s
+        return self._foot_ref
 
     def _tripod_estimate(self, state: RobotState, leg: str) -> TripodEstimate:
         """The manipulating foot from the measured joints and the robot's own body pose on the

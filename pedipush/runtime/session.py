@@ -126,6 +126,7 @@ class PushSession:
             self.rigid,
             request=self._request_value,
             policy_every=round(self.control_rate_hz / rates.control),
+            foot_speed_m_s=cfg.control.model_based.max_foot_speed_m_s,
         )
         self.realtime = cfg.runtime.mode is RuntimeMode.REALTIME
         rt = cfg.runtime.realtime

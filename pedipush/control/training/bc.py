@@ -31,16 +31,20 @@ class RoundStats:
 
 def collect(task: PedipulationTask, student: Callable[[FloatArray], FloatArray] | None, beta: float,
             steps_per_env: int, rng: np.random.Generator, dart_noise: float = 0.0,
-            progress: Progress | None = None) -> tuple[FloatArray, FloatArray, RoundStats]:  # fmt: skip
+            progress: Progress | None = None, phase_weights: dict[str, float] | None = None
+            ) -> tuple[FloatArray, FloatArray, FloatArray, RoundStats]:  # fmt: skip
     """Roll out ``steps_per_env`` steps on every env with the DAgger mixture policy: at each step
     the expert's action (plus N(0, dart_noise²)) w.p. ``beta``, else the student's.
 
-    Every step is labelled with the expert's clean action on the same observation. Mixing per
+    Every step is labelled with the expert's clean action on the same observation and weighted
+    by the expert's phase (``phase_weights``, default 1). Mixing per
     step (not per episode) keeps the expert's internal phase clock close to what the robot
     does, so its labels stay consistent with the observation."""
     n = task.n
     xs: list[FloatArray] = []
     ys: list[FloatArray] = []
+    ws: list[FloatArray] = []
+    weights = phase_weights or {}
     done_eps, falls = 0, 0
     ep_ret = np.zeros(n)
     returns: list[float] = []
@@ -50,6 +54,7 @@ def collect(task: PedipulationTask, student: Callable[[FloatArray], FloatArray] 
         y = task.expert_actions()
         xs.append(x)
         ys.append(y)
+        ws.append(np.array([weights.get(p, 1.0) for p in task.expert_phases()]))
         a = y + rng.normal(0.0, dart_noise, y.shape) if dart_noise > 0 else y.copy()
         if student is not None and beta < 1.0:
             use_student = rng.uniform(size=n) >= beta
@@ -69,14 +74,19 @@ def collect(task: PedipulationTask, student: Callable[[FloatArray], FloatArray] 
             progress(k + 1, steps_per_env, float(np.mean(returns)) if returns else float("nan"), rms)
     rms = float(np.sqrt(np.mean(sq_err))) if sq_err else float("nan")
     stats = RoundStats(done_eps, steps_per_env * n, falls, float(np.mean(returns)) if returns else float("nan"), rms)
-    return np.concatenate(xs).astype(np.float32), np.concatenate(ys).astype(np.float32), stats
+    f32 = np.float32
+    return np.concatenate(xs).astype(f32), np.concatenate(ys).astype(f32), np.concatenate(ws).astype(f32), stats
 
 
-def fit(actor: torch.nn.Module, x: FloatArray, y: FloatArray, s: BCSettings, seed: int) -> float:
-    """Supervised regression of the actor's mean action onto the expert labels; returns the
-    final epoch's mean squared error. The observation normaliser is fitted on ``x`` first."""
+def fit(actor: torch.nn.Module, x: FloatArray, y: FloatArray, s: BCSettings, seed: int,
+        w: FloatArray | None = None) -> float:  # fmt: skip
+    """Weighted (``w`` per sample, default 1) regression of the actor's mean action onto the
+    expert labels; returns the final epoch's weighted mean squared error. The observation
+    normaliser is fitted on ``x`` first."""
     gen = torch.Generator().manual_seed(seed)
     xt, yt = torch.from_numpy(x), torch.from_numpy(y)
+    wt = torch.ones(len(x)) if w is None else torch.from_numpy(w.astype(np.float32))
+    wt = wt / wt.mean()
     from rsl_rl.modules import EmpiricalNormalization
 
     norm = EmpiricalNormalization(x.shape[1])  # refitted on the aggregated data set each round
@@ -98,7 +108,7 @@ def fit(actor: torch.nn.Module, x: FloatArray, y: FloatArray, s: BCSettings, see
         for k in range(0, len(xt), s.batch_size):
             idx = perm[k : k + s.batch_size]
             pred = actor(obs_dict(xt[idx]))
-            loss = torch.nn.functional.mse_loss(pred, yt[idx])
+            loss = (wt[idx, None] * torch.square(pred - yt[idx])).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()

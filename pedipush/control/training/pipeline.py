@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,7 @@ import yaml
 
 from pedipush.config import PedipushConfig
 from pedipush.control.learned import PolicyIO
+from pedipush.control.model_based import ModelBasedPedipulator
 from pedipush.control.training.bc import collect, fit, student_fn
 from pedipush.control.training.export import export_policy, make_sidecar
 from pedipush.control.training.networks import freeze_normalizer, make_actor
@@ -72,6 +74,19 @@ def _write_state(run_dir: Path, state: dict[str, Any]) -> None:
     (run_dir / STATE_FILE).write_text(json.dumps(state, indent=1))
 
 
+@contextmanager
+def _quiet_expert() -> Iterator[None]:
+    """The expert's tilt-abort warnings off: while it labels a falling student they are routine."""
+    expert_log = logging.getLogger(ModelBasedPedipulator.__module__)
+    level = expert_log.level
+    expert_log.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        expert_log.setLevel(level)
+
+
+@_quiet_expert()
 def train_policy(
     preset: TrainingPreset,
     cfg: PedipushConfig,
@@ -121,14 +136,15 @@ def train_policy(
                 progress(f"DAgger round {_r + 1}/{rounds} (β={_b:g})", k, tot, rew, rms)
 
         steps = bc.steps_per_round if iterations_limit is None else min(bc.steps_per_round, preset.ppo.steps_per_env)
-        x, y, stats = collect(task, student, beta, steps, rng, bc.dart_noise, on_ep)
-        np.savez_compressed(run_dir / f"bc_data_{r}.npz", x=x, y=y)
-        xs = [np.load(run_dir / f"bc_data_{k}.npz")["x"] for k in range(r + 1)]
-        ys = [np.load(run_dir / f"bc_data_{k}.npz")["y"] for k in range(r + 1)]
+        x, y, w, stats = collect(task, student, beta, steps, rng, bc.dart_noise, on_ep, bc.phase_weights)
+        np.savez_compressed(run_dir / f"bc_data_{r}.npz", x=x, y=y, w=w)
+        data = [np.load(run_dir / f"bc_data_{k}.npz") for k in range(r + 1)]
+        xs, ys = [d["x"] for d in data], [d["y"] for d in data]
+        wts = [d["w"] if "w" in d else np.ones(len(d["x"]), np.float32) for d in data]  # a run from before weights
         fit_settings = bc if iterations_limit is None else bc.model_copy(update={"epochs": 1})
         if progress is not None:
             progress(f"fitting round {r + 1}/{rounds}", 0, 1, stats.mean_reward, stats.tracking_rms_m)
-        mse = fit(actor, np.concatenate(xs), np.concatenate(ys), fit_settings, preset.seed + r)
+        mse = fit(actor, np.concatenate(xs), np.concatenate(ys), fit_settings, preset.seed + r, np.concatenate(wts))
         torch.save(actor.state_dict(), run_dir / BC_ACTOR)
         row = {"round": r, "beta": beta, "episodes": stats.episodes, "steps": stats.steps,
                "falls": stats.falls, "mean_episode_reward": stats.mean_reward,

@@ -20,7 +20,9 @@ class CommandSettings(_Strict):
 
     episode_s: Pos = 13.0
     stand_fraction: Annotated[float, Field(ge=0, le=1)] = 0.15  # both flags 0 all episode
-    sweep_fraction: Annotated[float, Field(ge=0, le=1)] = 0.5  # of push episodes: the bench's sweep
+    sweep_fraction: Annotated[float, Field(ge=0, le=1)] = 0.5  # of push episodes: a lateral sweep
+    inward_fraction: Annotated[float, Field(ge=0, le=1)] = 0.5  # of sweeps: inward (the bench's: outward)
+    waypoint_lateral_m: tuple[float, float] = (-0.2, 0.3)  # waypoints beside the rest foot (+: outward)
     flag_on_s: tuple[float, float] = (0.2, 1.0)  # flags set after this long on four legs
     lift_wait_s: tuple[float, float] = (1.8, 2.3)  # target = lifted rest point this long
     target_speed_m_s: tuple[float, float] = (0.1, 0.25)
@@ -72,6 +74,9 @@ class BCSettings(_Strict):
     weight_decay: Annotated[float, Field(ge=0)] = 1e-5
     min_obs_std: Pos = 0.05  # floor of the normaliser's std (near-constant inputs, e.g. a flat scan)
     expert_force_max_n: Annotated[float, Field(ge=0)] = 30.0  # disturbances while collecting
+    #: loss weight of samples by the expert's phase (others 1): the put-down after a release is
+    #: a short, timed sequence the student sees rarely and, driving, drifts off first
+    phase_weights: dict[str, Annotated[float, Field(gt=0)]] = {"return": 3.0, "lower": 3.0, "load": 3.0, "unshift": 3.0}
 
 
 class PPOSettings(_Strict):
@@ -110,8 +115,15 @@ class TrainingPreset(_Strict):
 
 
 PRESETS: dict[str, TrainingPreset] = {
-    # this machine: ~15 min on a shared 2-core CPU; BC does most of the work
-    "cpu-small": TrainingPreset(name="cpu-small"),
+    # this machine: ~35 min on one core of an idle 2-core CPU; BC/DAgger does the work
+    # (10 rounds × 40 000 labelled steps; 32 000 steps in all left the student falling). β stays
+    # ≥ 0.1: in rounds driven by the student alone the expert's phase clock runs off the robot's
+    # state, its labels turn inconsistent (fit error ×3–5) and the next student falls more often
+    "cpu-small": TrainingPreset(
+        name="cpu-small",
+        env=EnvPreset(num_envs=16),
+        bc=BCSettings(rounds=10, steps_per_round=2500, beta=(1.0, 0.8, 0.6, 0.4, 0.3, 0.2, 0.15, 0.1)),
+    ),
     # the method's scale on a GPU box with many cores (Isaac Lab practice: ~400 M env steps)
     "full": TrainingPreset(
         name="full",

@@ -132,6 +132,10 @@ class PedipulationTask:
             out[i] = expert_action(self.io, cmd, st.joints.position, st.joints.velocity, self.kp, self.kd)
         return out
 
+    def expert_phases(self) -> list[str]:
+        """Each env's expert phase (after ``expert_actions`` on the current observations)."""
+        return [e.phase.value for e in self.experts]
+
     def step(self, actions: FloatArray) -> StepInfo:
         """Apply (N, 12) policy-order actions for one control period; auto-resets finished envs."""
         a = np.clip(actions, -self.io.sidecar.action_clip, self.io.sidecar.action_clip)

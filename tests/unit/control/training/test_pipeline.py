@@ -59,3 +59,25 @@ def test_tiny_run_exports_loads_and_resumes(tmp_path: Path) -> None:
     for suffix in (".pt", ".onnx", ".yaml", ".training.yaml", ".metrics.json"):
         assert (tmp_path / "ship" / f"pedipulation{suffix}").is_file()
     assert LearnedPedipulator(LearnedSettings(policy_path=shipped), cfg.robot, 187).act(obs).is_finite()
+
+
+def test_fit_weights_samples_by_phase_weight() -> None:
+    """Two contradicting labels on one input: the weighted fit lands at their weighted mean."""
+    from pedipush.control.training.bc import fit
+    from pedipush.control.training.networks import make_actor
+
+    torch = pytest.importorskip("torch")
+    torch.manual_seed(0)
+    p = PRESETS["cpu-small"]
+    s = p.bc.model_copy(update={"epochs": 300, "batch_size": 64, "learning_rate": 3e-3})
+    x = np.ones((64, 5), dtype=np.float32)
+    y = np.zeros((64, 12), dtype=np.float32)
+    y[:32] = 1.0
+    w = np.where(np.arange(64) < 32, 3.0, 1.0).astype(np.float32)
+    actor = make_actor(p, 5, 12)
+    fit(actor, x, y, s, seed=0, w=w)
+    from pedipush.control.training.networks import obs_dict
+
+    with torch.inference_mode():
+        out = actor(obs_dict(torch.from_numpy(x[:1]))).numpy()
+    np.testing.assert_allclose(out, 0.75, atol=0.03)  # unweighted it would be 0.5

@@ -67,3 +67,38 @@ def test_foot_force_disturbs_only_the_flagged_leg(cfg) -> None:  # type: ignore[
     env.set_disturbed_leg(0, None)
     env.step(q0, np.zeros((1, 12)), np.zeros((1, 12)), kp, kd)
     assert not ep.data.xfrc_applied.any()
+
+
+def test_plant_randomisation_latency_and_sensing_noise(cfg) -> None:  # type: ignore[no-untyped-def]
+    """Joint damping / friction drawn per episode; a new command reaches the actuators only after
+    the episode's latency (the previous one acts until then); the body state carries IMU noise."""
+    s = TrainingEnvSettings.from_sim(cfg.sim, num_envs=2, command_latency_s=(0.01, 0.01))
+    assert s.imu_attitude_bias_deg == cfg.sim.imu_attitude_bias_deg  # the plant's sensor model
+    env = PedipulationTrainingEnv(s, cfg.robot, seed=3)
+    ep = env.episodes[0]
+    dof = ep.model.jnt_dofadr[1:]  # the 12 leg joints after the free joint
+    assert (ep.model.dof_frictionloss[dof] > 0).all() and (ep.model.dof_frictionloss[dof] <= 0.5).all()
+    assert ep.latency_steps == 5  # 10 ms at the 2 ms timestep
+    q0 = np.tile(np.array(cfg.robot.standing_pose.per_joint()), (2, 1))
+    kp, kd = np.array(cfg.robot.kp.per_joint()), np.array(cfg.robot.kd.per_joint())
+    zero = np.zeros((2, 12))
+    env.step(q0, zero, zero, kp, kd)
+    seen: list[float] = []
+    real_step = mujoco.mj_step
+
+    def spy(m, d, nstep=1):  # type: ignore[no-untyped-def]
+        if m is ep.model:
+            seen.append(float(d.ctrl[0]))
+        real_step(m, d, nstep=nstep)
+
+    bent = q0.copy()
+    bent[:, 0] += 0.2
+    mujoco.mj_step = spy
+    try:
+        env.step(bent, zero, zero, kp, kd)
+    finally:
+        mujoco.mj_step = real_step
+    assert seen == pytest.approx([kp[0] * q0[0, 0], kp[0] * bent[0, 0]])  # old command first, then the new
+    quats = np.array([env.state(0).body.quaternion for _ in range(20)])
+    assert quats.std(axis=0).max() > 0  # white attitude noise per reading
+    assert np.degrees(2 * np.arccos(np.clip(np.abs(quats @ ep.data.qpos[3:7]), 0, 1))).max() < 1.0
