@@ -24,6 +24,9 @@ log = logging.getLogger(__name__)
 #: after READY_AFTER_S (training holds the target at the lifted rest point for 1.8–2.3 s: the
 #: expert's shift + unload + lift take 1.7 s), and as back on four feet STANDING_AFTER_S after
 #: the request clears (training leaves ≥ 3.5 s for the put-down).
+#: On entering joint control (after a walk) it stands on four legs this long before a tripod
+#: request reaches it: its training episodes start with 0.2–1.0 s of standing.
+STAND_FIRST_S = 0.6
 LIFTED_AFTER_S = 1.25
 READY_AFTER_S = 1.9
 STANDING_AFTER_S = 3.5

@@ -12,7 +12,7 @@ from hal.errors import CommandRejectedError, StaleDataError
 from hal.protocols import Robot
 from hal.types import RobotState, WalkState, WalkStatus, quat_yaw, tilt_deg
 from pedipush.control.contact import ResidualContactEstimator
-from pedipush.control.learned import LIFT_HEIGHT_M, LIFTED_AFTER_S, READY_AFTER_S, STANDING_AFTER_S
+from pedipush.control.learned import LIFT_HEIGHT_M, LIFTED_AFTER_S, READY_AFTER_S, STAND_FIRST_S, STANDING_AFTER_S
 from pedipush.control.model_based import rate_limit
 from pedipush.control.observation import ObservationBuilder
 from pedipush.control.pedipulator import Pedipulator
@@ -136,7 +136,9 @@ class ControlTask:
             self.estimator.reset()
             self.in_joint_control = True
             policy_tick = True
-        leg = req.leg if req.mode is ControlMode.TRIPOD else None
+            if not hasattr(self.policy, "phase"):  # as its training episodes: on four legs first
+                self._mode_t0 = now_s + STAND_FIRST_S
+        leg = req.leg if req.mode is ControlMode.TRIPOD and now_s >= self._mode_t0 else None
         # the estimator watches the leg that is really off the ground (before lift-off the
         # foot's ground reaction would read as contact); a policy without phases: the requested
         # leg once its foot is taken as off the ground (LIFTED_AFTER_S)

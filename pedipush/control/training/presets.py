@@ -74,9 +74,12 @@ class BCSettings(_Strict):
     weight_decay: Annotated[float, Field(ge=0)] = 1e-5
     min_obs_std: Pos = 0.05  # floor of the normaliser's std (near-constant inputs, e.g. a flat scan)
     expert_force_max_n: Annotated[float, Field(ge=0)] = 30.0  # disturbances while collecting
-    #: loss weight of samples by the expert's phase (others 1): the put-down after a release is
-    #: a short, timed sequence the student sees rarely and, driving, drifts off first
-    phase_weights: dict[str, Annotated[float, Field(gt=0)]] = {"return": 3.0, "lower": 3.0, "load": 3.0, "unshift": 3.0}
+    #: loss weight of samples by the expert's phase (others 1): the lift-off and the put-down after
+    #: a release are short, timed sequences the student sees rarely and, driving, drifts off first
+    #: (unweighted, it lifted only once the target moved and fell putting the foot down)
+    phase_weights: dict[str, Annotated[float, Field(gt=0)]] = {
+        "lift": 3.0, "return": 3.0, "lower": 3.0, "load": 3.0, "unshift": 3.0,
+    }  # fmt: skip
 
 
 class PPOSettings(_Strict):

@@ -1,9 +1,13 @@
-"""The control task's contract with a policy that reports no phases (a learned one): the foot
-target is the lifted rest point until the policy is taken as ready, then moves from there toward
+"""The control task's contract with a policy that reports no phases (a learned one): it stands
+on four legs for a moment after entering joint control, its foot target is the lifted rest point
+until the policy is taken as ready, then moves from there toward
 the request no faster than the model-based reference; the contact estimator watches the leg only
 once its foot is taken as off the ground."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -11,7 +15,7 @@ from hal.fake import open_fake_backend
 from hal.types import JointCommand
 from pedipush.config import load_config
 from pedipush.control.contact import ResidualContactEstimator
-from pedipush.control.learned import LIFT_HEIGHT_M, LIFTED_AFTER_S, READY_AFTER_S
+from pedipush.control.learned import LIFT_HEIGHT_M, LIFTED_AFTER_S, READY_AFTER_S, STAND_FIRST_S
 from pedipush.control.observation import Observation, ObservationBuilder
 from pedipush.control.pedipulator import JointLimits
 from pedipush.control.rigid_body import RigidBodyModel
@@ -36,7 +40,8 @@ class _Holding:
         return JointCommand(q, z, z, np.full(12, 60.0), np.full(12, 1.5), observation.state.stamp_s)
 
 
-def test_phaseless_policy_gets_the_lift_point_then_a_rate_limited_request_and_is_watched_after_lift_off() -> None:
+def _run(goal_of: Callable[[np.ndarray], np.ndarray], seconds: float) -> dict[str, Any]:
+    """A tripod request for fr whose target is ``goal_of(rest foot)``, ticked at 50 Hz."""
     cfg = load_config()
     backend = open_fake_backend()
     rigid = RigidBodyModel()
@@ -44,35 +49,50 @@ def test_phaseless_policy_gets_the_lift_point_then_a_rate_limited_request_and_is
     watched: list[str | None] = []
     set_leg = est.set_leg
     est.set_leg = lambda leg: (watched.append(leg), set_leg(leg))[1]  # type: ignore[method-assign]
-    goal = np.array([1.0, -0.3, 0.25])
-    req = ControlRequest(mode=ControlMode.TRIPOD, leg="fr", foot_target=goal)
     policy = _Holding()
-    task = ControlTask(backend.robot, policy, est, ObservationBuilder(cfg.control.height_scan), rigid,
-                       request=lambda: req)  # fmt: skip
     try:
         st = backend.robot.read_state()
         q = rigid.config(st.body.position, st.body.quaternion, st.joints.position)
-        lift_point = rigid.foot_positions(q)[1] + np.array([0.0, 0.0, LIFT_HEIGHT_M])
+        rest = rigid.foot_positions(q)[1]
+        req = ControlRequest(mode=ControlMode.TRIPOD, leg="fr", foot_target=goal_of(rest))
+        task = ControlTask(backend.robot, policy, est, ObservationBuilder(cfg.control.height_scan), rigid,
+                           request=lambda: req)  # fmt: skip
         t0 = backend.clock.now_s()
         stamps, ready = [], []
-        while backend.clock.now_s() - t0 < READY_AFTER_S + 3.0:
+        while backend.clock.now_s() - t0 < seconds:
             backend.clock.sleep_until(backend.clock.now_s() + 0.02)
             task.tick(backend.clock.now_s())
             stamps.append(backend.clock.now_s() - t0)
             ready.append(task.feedback.get().tripod_ready)  # type: ignore[union-attr]
     finally:
         backend.close()
-    stamps_a = np.array(stamps)
-    early = stamps_a < READY_AFTER_S - 0.03
-    late = stamps_a > READY_AFTER_S + 0.03
-    np.testing.assert_allclose(
-        np.array([policy.targets[i] for i in np.flatnonzero(early)]), lift_point[None].repeat(early.sum(), 0), atol=0.01
-    )
-    moving = np.array([policy.targets[i] for i in np.flatnonzero(late)])
+    first = np.array([t is None for t in policy.targets])  # on four legs after entering joint control
+    assert first[: int(STAND_FIRST_S / 0.02) - 1].all() and first.sum() <= int(STAND_FIRST_S / 0.02) + 1
+    assert not any(np.array(ready)[first]) and not any(np.array(watched[-len(stamps) :])[first])
+    keep = ~first
+    targets = np.array([t for t, k in zip(policy.targets, keep, strict=True) if k])
+    return {"stamps": np.array(stamps)[keep] - STAND_FIRST_S, "targets": targets, "ready": np.array(ready)[keep],
+            "watched": list(np.array(watched[-len(stamps):], dtype=object)[keep]),
+            "lift_point": rest + np.array([0.0, 0.0, LIFT_HEIGHT_M]), "goal": req.foot_target}  # fmt: skip
+
+
+def test_phaseless_policy_gets_the_lift_point_then_a_rate_limited_request_and_is_watched_after_lift_off() -> None:
+    r = _run(lambda _rest: np.array([1.0, -0.3, 0.25]), STAND_FIRST_S + READY_AFTER_S + 3.0)
+    early = r["stamps"] < READY_AFTER_S - 0.03
+    late = r["stamps"] > READY_AFTER_S + 0.03
+    np.testing.assert_allclose(r["targets"][early], np.tile(r["lift_point"], (early.sum(), 1)), atol=0.01)
+    moving = r["targets"][late]
     steps = np.linalg.norm(np.diff(moving, axis=0), axis=1)
     assert steps.max() <= 0.4 * 0.02 + 1e-6  # the model-based reference's speed, per 50 Hz tick
-    assert np.all(np.diff(np.linalg.norm(moving - goal, axis=1)) <= 1e-9)  # straight toward the request
-    np.testing.assert_allclose(moving[-1], goal)  # and on it once caught up
-    assert not any(np.array(ready)[early]) and all(np.array(ready)[late])
-    lifted_at = [s for s, leg in zip(stamps, watched[-len(stamps) :], strict=True) if leg == "fr"]
-    assert watched[0] is None and min(lifted_at) >= LIFTED_AFTER_S - 0.03
+    assert np.all(np.diff(np.linalg.norm(moving - r["goal"], axis=1)) <= 1e-9)  # straight toward the request
+    np.testing.assert_allclose(moving[-1], r["goal"])  # and on it once caught up
+    assert not r["ready"][early].any() and r["ready"][late].all()
+    lifted_at = [s for s, leg in zip(r["stamps"], r["watched"], strict=True) if leg == "fr"]
+    assert r["watched"][0] is None and min(lifted_at) >= LIFTED_AFTER_S - 0.03
+
+
+def test_phaseless_policy_is_not_sent_back_to_the_ground_by_a_path_starting_at_the_rest_foot() -> None:
+    """The planner's approach starts at the resting foot (its lift-off segment): the lifted
+    foot's reference stays at the lift point instead of touching down again."""
+    r = _run(lambda rest: rest + np.array([0.01, 0.0, 0.0]), STAND_FIRST_S + READY_AFTER_S + 0.6)
+    np.testing.assert_allclose(r["targets"], np.tile(r["lift_point"], (len(r["targets"]), 1)), atol=0.01)
