@@ -10,7 +10,7 @@ kp: 200.0
 kd: 4.0
 torch_threads: 1
 env:
-  num_envs: 8
+  num_envs: 16
   foot_force_max_n: 50.0
   stairs_fraction: 0.6
 commands:
@@ -52,14 +52,17 @@ rewards:
   action_rate: -0.1
   termination: -50.0
 bc:
-  rounds: 5
-  steps_per_round: 800
+  rounds: 10
+  steps_per_round: 2500
   beta:
   - 1.0
-  - 0.5
+  - 0.8
+  - 0.6
+  - 0.4
   - 0.3
+  - 0.2
   - 0.15
-  - 0.0
+  - 0.1
   dart_noise: 0.03
   epochs: 20
   batch_size: 512
@@ -67,6 +70,12 @@ bc:
   weight_decay: 1.0e-05
   min_obs_std: 0.05
   expert_force_max_n: 30.0
+  phase_weights:
+    lift: 3.0
+    return: 3.0
+    lower: 3.0
+    load: 3.0
+    unshift: 3.0
 ppo:
   iterations: 10
   steps_per_env: 48

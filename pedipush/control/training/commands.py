@@ -75,26 +75,22 @@ def sample_schedule(rng: np.random.Generator, feet: FloatArray, heights: Heights
         ground = float(heights(np.array([[x, y]]))[0])
         return max(ground + above, ground + MIN_CLEARANCE_M)
 
-    if rng.uniform() < s.sweep_fraction:  # a lateral sweep over the step ahead (the bench's: outward)
+    if rng.uniform() < s.sweep_fraction:  # the bench's lateral sweep over the step ahead
         x = rest[0] + rng.uniform(0.25, 0.45)
-        length = _u(rng, s.sweep_length_m)
-        if rng.uniform() < s.inward_fraction:  # from beside the step inward, as a push across the body
-            y0 = rest[1] + side * rng.uniform(0.05, 0.2)
-            y1 = y0 - side * length
-        else:
-            y0 = rest[1] - side * 0.08
-            y1 = y0 + side * length
-        z = max(z_at(x, y, s.push_height_m) for y in (y0, y1))
+        y0 = rest[1] - side * 0.08
+        z = z_at(x, y0, s.push_height_m)
+        z = max(z, float(heights(np.array([[x, y0 + side * 0.3]]))[0]) + s.push_height_m)
         go(np.array([x, y0, z + 0.06]), 0.25)
         go(np.array([x, y0, z]), 0.25)
         hold(0.4)
-        go(np.array([x, y1, z]), _u(rng, s.sweep_speed_m_s))
+        length = _u(rng, s.sweep_length_m)
+        go(np.array([x, y0 + side * length, z]), _u(rng, s.sweep_speed_m_s))
         hold(0.3)
         go(knots[-1][1] + np.array([0.0, 0.0, 0.06]), 0.15)
     else:  # random waypoints in the leg's workspace
         for _ in range(int(rng.integers(s.waypoints[0], s.waypoints[1] + 1))):
             x = rest[0] + rng.uniform(0.0, 0.4)
-            y = rest[1] + side * rng.uniform(*s.waypoint_lateral_m)
+            y = rest[1] + side * rng.uniform(-0.1, 0.3)
             go(np.array([x, y, z_at(x, y, rng.uniform(0.06, 0.25))]), _u(rng, s.target_speed_m_s))
             hold(_u(rng, s.hold_s))
     t_off = min(t_on + t + 0.2, s.episode_s - s.stand_after_s)

@@ -20,9 +20,7 @@ class CommandSettings(_Strict):
 
     episode_s: Pos = 13.0
     stand_fraction: Annotated[float, Field(ge=0, le=1)] = 0.15  # both flags 0 all episode
-    sweep_fraction: Annotated[float, Field(ge=0, le=1)] = 0.5  # of push episodes: a lateral sweep
-    inward_fraction: Annotated[float, Field(ge=0, le=1)] = 0.5  # of sweeps: inward (the bench's: outward)
-    waypoint_lateral_m: tuple[float, float] = (-0.2, 0.3)  # waypoints beside the rest foot (+: outward)
+    sweep_fraction: Annotated[float, Field(ge=0, le=1)] = 0.5  # of push episodes: the bench's sweep
     flag_on_s: tuple[float, float] = (0.2, 1.0)  # flags set after this long on four legs
     lift_wait_s: tuple[float, float] = (1.8, 2.3)  # target = lifted rest point this long
     target_speed_m_s: tuple[float, float] = (0.1, 0.25)
