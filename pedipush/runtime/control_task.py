@@ -86,7 +86,8 @@ class ControlTask:
         self.foot_speed_m_s = foot_speed_m_s
         self._foot_ref: FloatArray | None = None  # a phase-less policy's foot target
         self._foot_ref_t = 0.0
-        self._rest_foot = np.zeros(3)  # where that foot stood at the tripod request
+        self._lift_point = np.zeros(3)  # above where that foot stood at the tripod request
+        self._phaseless = not hasattr(policy, "phase")  # e.g. a learned policy
         self._leg: str | None = None
         self.policy_every = max(1, int(policy_every))
         self._tick = 0
@@ -136,7 +137,7 @@ class ControlTask:
             self.estimator.reset()
             self.in_joint_control = True
             policy_tick = True
-            if not hasattr(self.policy, "phase"):  # as its training episodes: on four legs first
+            if self._phaseless:  # as its training episodes: on four legs first
                 self._mode_t0 = now_s + STAND_FIRST_S
         leg = req.leg if req.mode is ControlMode.TRIPOD and now_s >= self._mode_t0 else None
         # the estimator watches the leg that is really off the ground (before lift-off the
@@ -189,14 +190,15 @@ class ControlTask:
         put-down, as for the model-based controller: the reference stays at the lift point."""
         if leg is None:
             return None
-        if hasattr(self.policy, "phase"):
+        if not self._phaseless:
             return req.foot_target
         if self._foot_ref is None:
             q = self.rigid.config(state.body.position, state.body.quaternion, state.joints.position)
-            self._rest_foot = np.asarray(self.rigid.foot_positions(q)[("fl", "fr").index(leg)])
-            self._foot_ref = self._rest_foot + np.array([0.0, 0.0, LIFT_HEIGHT_M])
+            rest = np.asarray(self.rigid.foot_positions(q)[("fl", "fr").index(leg)])
+            self._lift_point = rest + np.array([0.0, 0.0, LIFT_HEIGHT_M])
+            self._foot_ref = self._lift_point.copy()
         elif now_s - self._mode_t0 >= READY_AFTER_S and req.foot_target is not None:
-            lift = self._rest_foot + np.array([0.0, 0.0, LIFT_HEIGHT_M])
+            lift = self._lift_point
             goal = np.asarray(req.foot_target, dtype=np.float64)
             if goal[2] < lift[2] and np.linalg.norm(goal[:2] - lift[:2]) < REST_RADIUS_M:
                 goal = lift
