@@ -14,7 +14,7 @@ import numpy as np
 from hal.types import LEG_NAMES, FloatArray, RobotState
 from pedipush.config import DEFAULT_SCENE, PedipushConfig, load_scene
 from pedipush.control.contact import ContactEstimate, ResidualContactEstimator
-from pedipush.control.learned import LIFT_HEIGHT_M, READY_AFTER_S, STANDING_AFTER_S
+from pedipush.control.learned import LIFT_HEIGHT_M, READY_AFTER_S, STANDING_AFTER_S, lift_cue
 from pedipush.control.model_based import LIFTED_PHASES, ModelBasedPedipulator, Phase
 from pedipush.control.observation import ObservationBuilder, staircase_terrain
 from pedipush.control.pedipulator import JointLimits, Pedipulator
@@ -298,8 +298,10 @@ def run_sweep(
     t_start = sim.time_s
     mb = sim.model_based
     rest = sim.true_foot(leg) if mb is None else None
-    target: FloatArray | None = None if rest is None else rest + np.array([0.0, 0.0, LIFT_HEIGHT_M])
+    target: FloatArray | None = None
     while sim.time_s - t_start < timeout_s:
+        if rest is not None and knots is None:  # a phase-less policy: the lift cue until ready
+            target = lift_cue(rest, sim.time_s - t_start)
         swinging = mb.phase is Phase.SWING if mb is not None else sim.time_s - t_start >= OPAQUE_LIFT_WAIT_S
         if knots is None and swinging:
             knots, t_sweep = sweep_path(sim, leg, rest=rest)

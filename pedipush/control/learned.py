@@ -12,27 +12,42 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from hal.types import JOINT_NAMES, NUM_JOINTS, FloatArray, JointCommand
 from pedipush.config import ConfigError, RobotConfig, read_yaml, validate_model
+from pedipush.control.model_based import smoothstep
 from pedipush.control.observation import OBS_TERMS, Observation
 from pedipush.control.pedipulator import JointLimits
 from pedipush.control.settings import LearnedSettings
 
 log = logging.getLogger(__name__)
 
-#: A learned policy reports no phases. Its foot is taken as off the ground this long after the
-#: tripod request (the expert it imitates shifts and unloads for 1.2 s, then lifts; the contact
-#: estimator then watches the leg and warms up), as lifted and ready for a moving foot target
-#: after READY_AFTER_S (training holds the target at the lifted rest point for 1.8–2.3 s: the
-#: expert's shift + unload + lift take 1.7 s), and as back on four feet STANDING_AFTER_S after
-#: the request clears (training leaves ≥ 3.5 s for the put-down).
+#: A learned policy reports no phases; its foot target carries the timing of the expert it
+#: imitates instead. From the tripod request the target is the rest foot while the expert shifts
+#: the body and unloads the leg (LIFT_START_S = shift 0.8 s + unload 0.4 s), then rises
+#: LIFT_HEIGHT_M along the expert's smoothstep in LIFT_TIME_S, then holds the lift point
+#: (``lift_cue``; training holds it until 1.8–2.3 s). The foot is taken as off the ground
+#: LIFTED_AFTER_S after the request (the contact estimator then watches the leg), as lifted and
+#: ready for a moving foot target after READY_AFTER_S, and as back on four feet STANDING_AFTER_S
+#: after the request clears (training leaves ≥ 3.5 s for the put-down). The lift constants are
+#: the defaults of control.model_based (shift_time_s, load_ramp_s, lift_time_s, lift_height_m)
+#: and of the training preset's commands; a test keeps them equal.
 #: On entering joint control (after a walk) it stands on four legs this long before a tripod
 #: request reaches it: its training episodes start with 0.2–1.0 s of standing.
 STAND_FIRST_S = 0.6
+LIFT_START_S = 1.2
+LIFT_TIME_S = 0.5
+LIFT_HEIGHT_M = 0.06
 LIFTED_AFTER_S = 1.25
 READY_AFTER_S = 1.9
 STANDING_AFTER_S = 3.5
-#: Until READY_AFTER_S its foot target is the lifted rest point: the foot where it stood at
-#: the request, this much higher (the expert's lift; the target its training episodes hold).
-LIFT_HEIGHT_M = 0.06
+
+
+def lift_cue(rest: FloatArray, elapsed_s: float, start_s: float = LIFT_START_S, lift_time_s: float = LIFT_TIME_S,
+             height_m: float = LIFT_HEIGHT_M) -> FloatArray:  # fmt: skip
+    """A phase-less policy's foot target ``elapsed_s`` after the tripod request: ``rest`` (the
+    foot where it stood), raised by ``height_m`` along a smoothstep from ``start_s`` on."""
+    return np.asarray(rest, dtype=np.float64) + np.array(
+        [0.0, 0.0, height_m * smoothstep((elapsed_s - start_s) / lift_time_s)]
+    )
+
 
 _JOINT_TERMS = ("joint_pos", "joint_vel", "last_action")
 

@@ -12,7 +12,7 @@ from hal.errors import CommandRejectedError, StaleDataError
 from hal.protocols import Robot
 from hal.types import RobotState, WalkState, WalkStatus, quat_yaw, tilt_deg
 from pedipush.control.contact import ResidualContactEstimator
-from pedipush.control.learned import LIFT_HEIGHT_M, LIFTED_AFTER_S, READY_AFTER_S, STAND_FIRST_S, STANDING_AFTER_S
+from pedipush.control.learned import LIFTED_AFTER_S, READY_AFTER_S, STAND_FIRST_S, STANDING_AFTER_S, lift_cue
 from pedipush.control.model_based import rate_limit
 from pedipush.control.observation import ObservationBuilder
 from pedipush.control.pedipulator import Pedipulator
@@ -86,7 +86,8 @@ class ControlTask:
         self.foot_speed_m_s = foot_speed_m_s
         self._foot_ref: FloatArray | None = None  # a phase-less policy's foot target
         self._foot_ref_t = 0.0
-        self._lift_point = np.zeros(3)  # above where that foot stood at the tripod request
+        self._rest = np.zeros(3)  # where that foot stood at the tripod request
+        self._lift_point = np.zeros(3)  # above it: the end of the lift cue
         self._phaseless = not hasattr(policy, "phase")  # e.g. a learned policy
         self._leg: str | None = None
         self.policy_every = max(1, int(policy_every))
@@ -183,21 +184,25 @@ class ControlTask:
         )
 
     def _foot_target(self, state: RobotState, req: ControlRequest, leg: str | None, now_s: float) -> FloatArray | None:
-        """The request's foot target. A policy without phases gets the lifted rest point until it
-        is taken as ready (the target its training held during the lift), then a reference moving
-        from there toward the request at ``foot_speed_m_s``. The path's lift-off and touch-down
-        segments (below the lift point, above the rest foot) are the policy's own lift and
-        put-down, as for the model-based controller: the reference stays at the lift point."""
+        """The request's foot target. A policy without phases gets the lift cue until it is
+        taken as ready (``lift_cue``: the rest foot, then up to the lift point, as its training
+        episodes), then a reference moving from the lift point toward the request at
+        ``foot_speed_m_s``. The path's lift-off and touch-down segments (below the lift point,
+        above the rest foot) are the policy's own lift and put-down, as for the model-based
+        controller: the reference stays at the lift point."""
         if leg is None:
             return None
         if not self._phaseless:
             return req.foot_target
+        held = now_s - self._mode_t0
         if self._foot_ref is None:
             q = self.rigid.config(state.body.position, state.body.quaternion, state.joints.position)
-            rest = np.asarray(self.rigid.foot_positions(q)[("fl", "fr").index(leg)])
-            self._lift_point = rest + np.array([0.0, 0.0, LIFT_HEIGHT_M])
-            self._foot_ref = self._lift_point.copy()
-        elif now_s - self._mode_t0 >= READY_AFTER_S and req.foot_target is not None:
+            self._rest = np.asarray(self.rigid.foot_positions(q)[("fl", "fr").index(leg)])
+            self._lift_point = lift_cue(self._rest, np.inf)
+            self._foot_ref = lift_cue(self._rest, held)
+        if held < READY_AFTER_S:
+            self._foot_ref = lift_cue(self._rest, held)
+        elif req.foot_target is not None:
             lift = self._lift_point
             goal = np.asarray(req.foot_target, dtype=np.float64)
             if goal[2] < lift[2] and np.linalg.norm(goal[:2] - lift[:2]) < REST_RADIUS_M:

@@ -9,10 +9,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from hal.types import LEG_NAMES, FloatArray
+from pedipush.control.learned import lift_cue
 from pedipush.control.training.presets import CommandSettings
 
 #: (N, 2) world xy → (N,) terrain z
 Heights = Callable[[FloatArray], FloatArray]
+#: piecewise-linear knots along the lift cue's smoothstep (within 1 mm of it)
+LIFT_CUE_KNOTS = 8
 #: Foot sphere radius (configs/robot MJCF); targets stay this far above the terrain plus a margin.
 MIN_CLEARANCE_M = 0.05
 
@@ -25,6 +28,7 @@ class CommandSchedule:
     t_on_s: float
     t_off_s: float
     knots: tuple[tuple[float, FloatArray], ...]  # (time from t_on, world target)
+    lifted_s: float = 0.0  # time from t_on at which the lift cue ends and the path starts
 
     def at(self, t: float) -> tuple[str | None, FloatArray | None]:
         """(commanded leg or None, world foot target or None) at episode time ``t``."""
@@ -56,10 +60,13 @@ def sample_schedule(rng: np.random.Generator, feet: FloatArray, heights: Heights
     i = LEG_NAMES.index(leg)
     side = 1.0 if leg == "fl" else -1.0  # outward
     rest = feet[i]
-    lifted = rest + np.array([0.0, 0.0, s.lift_height_m])
     t_on = _u(rng, s.flag_on_s)
-    t = _u(rng, s.lift_wait_s)
-    knots: list[tuple[float, FloatArray]] = [(0.0, lifted), (t, lifted)]
+    # the lift cue (what the runtime gives a phase-less policy): rest foot, smoothstep up, hold
+    cue = [s.lift_start_s + s.lift_time_s * k / LIFT_CUE_KNOTS for k in range(LIFT_CUE_KNOTS + 1)]
+    knots = [(0.0, rest)] + [(tk, lift_cue(rest, tk, s.lift_start_s, s.lift_time_s, s.lift_height_m)) for tk in cue]
+    t = max(_u(rng, s.lift_wait_s), cue[-1])
+    knots.append((t, knots[-1][1]))
+    lifted_s = t
 
     def go(p: FloatArray, speed: float) -> None:
         nonlocal t
@@ -94,4 +101,4 @@ def sample_schedule(rng: np.random.Generator, feet: FloatArray, heights: Heights
             go(np.array([x, y, z_at(x, y, rng.uniform(0.06, 0.25))]), _u(rng, s.target_speed_m_s))
             hold(_u(rng, s.hold_s))
     t_off = min(t_on + t + 0.2, s.episode_s - s.stand_after_s)
-    return CommandSchedule(leg, t_on, max(t_off, t_on + 0.5), tuple(knots))
+    return CommandSchedule(leg, t_on, max(t_off, t_on + 0.5), tuple(knots), lifted_s)

@@ -6,6 +6,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from pedipush.control.learned import LIFT_HEIGHT_M, LIFT_START_S, LIFT_TIME_S
+
 Pos = Annotated[float, Field(gt=0)]
 PosInt = Annotated[int, Field(ge=1)]
 NonNegInt = Annotated[int, Field(ge=0)]
@@ -22,12 +24,14 @@ class CommandSettings(_Strict):
     stand_fraction: Annotated[float, Field(ge=0, le=1)] = 0.15  # both flags 0 all episode
     sweep_fraction: Annotated[float, Field(ge=0, le=1)] = 0.5  # of push episodes: the bench's sweep
     flag_on_s: tuple[float, float] = (0.2, 1.0)  # flags set after this long on four legs
-    lift_wait_s: tuple[float, float] = (1.8, 2.3)  # target = lifted rest point this long
+    lift_wait_s: tuple[float, float] = (1.8, 2.3)  # the path starts this long after the request
+    lift_start_s: Pos = LIFT_START_S  # target = rest foot this long, then rises (the expert's lift)
+    lift_time_s: Pos = LIFT_TIME_S
     target_speed_m_s: tuple[float, float] = (0.1, 0.25)
     waypoints: tuple[int, int] = (2, 4)
     hold_s: tuple[float, float] = (0.2, 0.8)
     stand_after_s: Pos = 3.5  # flags cleared at least this long before the episode ends
-    lift_height_m: Pos = 0.06  # above the rest foot (the model-based controller's lift)
+    lift_height_m: Pos = LIFT_HEIGHT_M  # above the rest foot (the model-based controller's lift)
     push_height_m: Pos = 0.07  # foot centre above the tread in a sweep
     sweep_length_m: tuple[float, float] = (0.2, 0.3)
     sweep_speed_m_s: tuple[float, float] = (0.1, 0.2)

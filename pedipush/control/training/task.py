@@ -158,7 +158,7 @@ class PedipulationTask:
             foot = np.zeros(3)
             if leg is not None and target is not None:
                 foot = self.phys.foot_positions(i)[LEG_NAMES.index(leg)]
-                if self.steps[i] * self.dt - self.schedules[i].t_on_s > self.schedules[i].knots[1][0]:
+                if self.steps[i] * self.dt - self.schedules[i].t_on_s > self.schedules[i].lifted_s:
                     track[i] = float(np.linalg.norm(foot - target))
             qd = st.joints.velocity
             g_z = float((st.body.rotation().T @ np.array([0.0, 0.0, -1.0]))[2])

@@ -15,7 +15,15 @@ from hal.fake import open_fake_backend
 from hal.types import JointCommand
 from pedipush.config import load_config
 from pedipush.control.contact import ResidualContactEstimator
-from pedipush.control.learned import LIFT_HEIGHT_M, LIFTED_AFTER_S, READY_AFTER_S, STAND_FIRST_S
+from pedipush.control.learned import (
+    LIFT_HEIGHT_M,
+    LIFT_START_S,
+    LIFT_TIME_S,
+    LIFTED_AFTER_S,
+    READY_AFTER_S,
+    STAND_FIRST_S,
+    lift_cue,
+)
 from pedipush.control.observation import Observation, ObservationBuilder
 from pedipush.control.pedipulator import JointLimits
 from pedipush.control.rigid_body import RigidBodyModel
@@ -73,14 +81,20 @@ def _run(goal_of: Callable[[np.ndarray], np.ndarray], seconds: float) -> dict[st
     targets = np.array([t for t, k in zip(policy.targets, keep, strict=True) if k])
     return {"stamps": np.array(stamps)[keep] - STAND_FIRST_S, "targets": targets, "ready": np.array(ready)[keep],
             "watched": list(np.array(watched[-len(stamps):], dtype=object)[keep]),
-            "lift_point": rest + np.array([0.0, 0.0, LIFT_HEIGHT_M]), "goal": req.foot_target}  # fmt: skip
+            "rest": rest, "lift_point": rest + np.array([0.0, 0.0, LIFT_HEIGHT_M]),
+            "goal": req.foot_target}  # fmt: skip
 
 
-def test_phaseless_policy_gets_the_lift_point_then_a_rate_limited_request_and_is_watched_after_lift_off() -> None:
+def test_phaseless_policy_gets_the_lift_cue_then_a_rate_limited_request_and_is_watched_after_lift_off() -> None:
     r = _run(lambda _rest: np.array([1.0, -0.3, 0.25]), STAND_FIRST_S + READY_AFTER_S + 3.0)
     early = r["stamps"] < READY_AFTER_S - 0.03
     late = r["stamps"] > READY_AFTER_S + 0.03
-    np.testing.assert_allclose(r["targets"][early], np.tile(r["lift_point"], (early.sum(), 1)), atol=0.01)
+    # the rest foot while the expert would shift and unload, then up along its lift, then held
+    cue = np.array([lift_cue(r["rest"], t) for t in r["stamps"][early]])
+    np.testing.assert_allclose(r["targets"][early], cue, atol=0.01)
+    before_lift = r["stamps"][early] < LIFT_START_S - 0.03
+    np.testing.assert_allclose(r["targets"][early][before_lift], np.tile(r["rest"], (before_lift.sum(), 1)), atol=0.01)
+    np.testing.assert_allclose(r["targets"][early][-1], r["lift_point"], atol=0.01)
     moving = r["targets"][late]
     steps = np.linalg.norm(np.diff(moving, axis=0), axis=1)
     assert steps.max() <= 0.4 * 0.02 + 1e-6  # the model-based reference's speed, per 50 Hz tick
@@ -95,4 +109,5 @@ def test_phaseless_policy_is_not_sent_back_to_the_ground_by_a_path_starting_at_t
     """The planner's approach starts at the resting foot (its lift-off segment): the lifted
     foot's reference stays at the lift point instead of touching down again."""
     r = _run(lambda rest: rest + np.array([0.01, 0.0, 0.0]), STAND_FIRST_S + READY_AFTER_S + 0.6)
-    np.testing.assert_allclose(r["targets"], np.tile(r["lift_point"], (len(r["targets"]), 1)), atol=0.01)
+    lifted = r["stamps"] >= LIFT_START_S + LIFT_TIME_S
+    np.testing.assert_allclose(r["targets"][lifted], np.tile(r["lift_point"], (lifted.sum(), 1)), atol=0.01)

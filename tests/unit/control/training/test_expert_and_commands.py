@@ -7,7 +7,14 @@ import pytest
 
 from hal.types import JointCommand
 from pedipush.config import load_config
-from pedipush.control.learned import PolicyIO
+from pedipush.control.learned import (
+    LIFT_HEIGHT_M,
+    LIFT_START_S,
+    LIFT_TIME_S,
+    READY_AFTER_S,
+    PolicyIO,
+    lift_cue,
+)
 from pedipush.control.training.commands import interp_knots, sample_schedule
 from pedipush.control.training.expert import equivalent_targets, expert_action
 from pedipush.control.training.export import ISAAC_JOINT_ORDER, make_sidecar
@@ -65,11 +72,30 @@ def test_schedules_stand_push_and_release() -> None:
         leg, target = sch.at(sch.t_on_s + 0.01)
         assert leg == sch.leg and target is not None
         rest = feet[0 if sch.leg == "fl" else 1]
-        np.testing.assert_allclose(target, rest + np.array([0, 0, s.lift_height_m]))  # lifted rest point first
-        for t, p in sch.knots[2:]:
+        np.testing.assert_allclose(target, rest)  # the rest foot while the expert shifts and unloads
+        for tc in np.linspace(0.0, sch.lifted_s, 40):  # then the runtime's lift cue, within 1 mm
+            np.testing.assert_allclose(sch.at(sch.t_on_s + tc)[1], lift_cue(rest, tc), atol=1e-3)
+        assert sch.lifted_s >= s.lift_start_s + s.lift_time_s
+        for t, p in sch.knots:
+            if t <= sch.lifted_s:
+                continue
             assert p[2] >= stairs(p[None, :2])[0] + 0.05 - 1e-9, (t, p)  # above the terrain
         assert sch.at(sch.t_off_s + 0.01) == (None, None)
     assert kinds == {None, "fl", "fr"}
+
+
+def test_lift_cue_is_the_experts_lift() -> None:
+    """The phase-less runtime's lift cue, the training schedule's and the model-based expert's
+    timing are one: the rest foot through shift + unload, then its smoothstep lift."""
+    mb, c = load_config().control.model_based, CommandSettings()  # the shipped config's expert
+    assert LIFT_START_S == pytest.approx(mb.shift_time_s + mb.load_ramp_s) == c.lift_start_s
+    assert LIFT_TIME_S == mb.lift_time_s == c.lift_time_s and LIFT_HEIGHT_M == mb.lift_height_m == c.lift_height_m
+    assert LIFT_START_S + LIFT_TIME_S < READY_AFTER_S <= c.lift_wait_s[0] + 0.1
+    rest = np.array([0.3, -0.17, 0.036])
+    np.testing.assert_allclose(lift_cue(rest, LIFT_START_S), rest)
+    half = lift_cue(rest, LIFT_START_S + LIFT_TIME_S / 2)
+    np.testing.assert_allclose(half, rest + np.array([0, 0, LIFT_HEIGHT_M / 2]))
+    np.testing.assert_allclose(lift_cue(rest, 10.0), rest + np.array([0, 0, LIFT_HEIGHT_M]))
 
 
 def test_interp_knots_holds_ends() -> None:
