@@ -23,19 +23,19 @@ log = logging.getLogger(__name__)
 #: imitates instead. From the tripod request the target is the rest foot while the expert shifts
 #: the body and unloads the leg (LIFT_START_S = shift 0.8 s + unload 0.4 s), then rises
 #: LIFT_HEIGHT_M along the expert's smoothstep in LIFT_TIME_S, then holds the lift point
-#: (``lift_cue``; training holds it until 1.8–2.3 s). The foot is taken as off the ground
-#: LIFTED_AFTER_S after the request (the contact estimator then watches the leg), as lifted and
-#: ready for a moving foot target after READY_AFTER_S, and as back on four feet STANDING_AFTER_S
-#: after the request clears (training leaves ≥ 3.5 s for the put-down). The lift constants are
-#: the defaults of control.model_based (shift_time_s, load_ramp_s, lift_time_s, lift_height_m)
-#: and of the training preset's commands; a test keeps them equal.
+#: (``lift_cue``; training holds it until 1.8–2.3 s). The contact estimator watches the leg once
+#: the robot reports that foot off the ground after LIFT_START_S (runtime/control_task.py). The
+#: policy is taken as lifted and ready for a moving foot target after READY_AFTER_S, and as back
+#: on four feet STANDING_AFTER_S after the request clears (training leaves ≥ 3.5 s for the
+#: put-down). The lift constants are the defaults of control.model_based (shift_time_s,
+#: load_ramp_s, lift_time_s, lift_height_m) and of the training preset's commands; a test keeps
+#: them equal.
 #: On entering joint control (after a walk) it stands on four legs this long before a tripod
 #: request reaches it: its training episodes start with 0.2–1.0 s of standing.
 STAND_FIRST_S = 0.6
 LIFT_START_S = 1.2
 LIFT_TIME_S = 0.5
 LIFT_HEIGHT_M = 0.06
-LIFTED_AFTER_S = 1.25
 READY_AFTER_S = 1.9
 STANDING_AFTER_S = 3.5
 

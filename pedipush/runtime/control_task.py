@@ -10,9 +10,9 @@ import numpy as np
 
 from hal.errors import CommandRejectedError, StaleDataError
 from hal.protocols import Robot
-from hal.types import RobotState, WalkState, WalkStatus, quat_yaw, tilt_deg
+from hal.types import LEG_NAMES, RobotState, WalkState, WalkStatus, quat_yaw, tilt_deg
 from pedipush.control.contact import ResidualContactEstimator
-from pedipush.control.learned import LIFTED_AFTER_S, READY_AFTER_S, STAND_FIRST_S, STANDING_AFTER_S, lift_cue
+from pedipush.control.learned import LIFT_START_S, LIFT_TIME_S, READY_AFTER_S, STAND_FIRST_S, STANDING_AFTER_S, lift_cue
 from pedipush.control.model_based import rate_limit
 from pedipush.control.observation import ObservationBuilder
 from pedipush.control.pedipulator import Pedipulator
@@ -89,6 +89,7 @@ class ControlTask:
         self._rest = np.zeros(3)  # where that foot stood at the tripod request
         self._lift_point = np.zeros(3)  # above it: the end of the lift cue
         self._phaseless = not hasattr(policy, "phase")  # e.g. a learned policy
+        self._lifted_s: float | None = None  # when a phase-less policy's foot was seen lifted
         self._leg: str | None = None
         self.policy_every = max(1, int(policy_every))
         self._tick = 0
@@ -127,6 +128,7 @@ class ControlTask:
         if req.mode is not self._mode or req.leg != self._leg:
             self._mode, self._leg, self._mode_t0 = req.mode, req.leg, now_s
             self._foot_ref = None
+            self._lifted_s = None
         if req.mode is ControlMode.WALK:
             if policy_tick:
                 self._walk(req)
@@ -141,12 +143,7 @@ class ControlTask:
             if self._phaseless:  # as its training episodes: on four legs first
                 self._mode_t0 = now_s + STAND_FIRST_S
         leg = req.leg if req.mode is ControlMode.TRIPOD and now_s >= self._mode_t0 else None
-        # the estimator watches the leg that is really off the ground (before lift-off the
-        # foot's ground reaction would read as contact); a policy without phases: the requested
-        # leg once its foot is taken as off the ground (LIFTED_AFTER_S)
-        lifted = None
-        if leg is not None:
-            lifted = getattr(self.policy, "swing_leg", leg if now_s - self._mode_t0 >= LIFTED_AFTER_S else None)
+        lifted = self._lifted_leg(state, leg, now_s)
         self.estimator.set_leg(lifted)
         if state.stamp_s > self._estimated_s:  # a stream sample may be read twice (robot jitter)
             est = self.estimator.update(state)
@@ -182,6 +179,25 @@ class ControlTask:
             ready and req.mode is ControlMode.TRIPOD,
             standing and req.mode is ControlMode.STAND,
         )
+
+    def _lifted_leg(self, state: RobotState, leg: str | None, now_s: float) -> str | None:
+        """The leg the contact estimator watches: the one really off the ground (before lift-off
+        the foot's ground reaction would read as contact, and the estimator's mismatch fit would
+        learn it). A policy with phases says which; for one without, the requested leg from the
+        first state after its lift cue starts (LIFT_START_S) in which the robot reports that
+        foot off the ground (a robot without contact flags: once the cue has risen), kept until
+        the request changes (a foot brushing a tread does not restart the estimator)."""
+        if not self._phaseless:
+            return getattr(self.policy, "swing_leg", None) if leg is not None else None
+        if leg is None:
+            return None
+        held = now_s - self._mode_t0
+        if self._lifted_s is None and held >= LIFT_START_S:
+            contacts = state.foot_contacts  # None: a robot that does not say; the cue's end then
+            off = held >= LIFT_START_S + LIFT_TIME_S if contacts is None else not contacts[LEG_NAMES.index(leg)]
+            if off:
+                self._lifted_s = now_s
+        return leg if self._lifted_s is not None else None
 
     def _foot_target(self, state: RobotState, req: ControlRequest, leg: str | None, now_s: float) -> FloatArray | None:
         """The request's foot target. A policy without phases gets the lift cue until it is

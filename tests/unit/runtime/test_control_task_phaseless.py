@@ -2,24 +2,25 @@
 on four legs for a moment after entering joint control, its foot target is the lifted rest point
 until the policy is taken as ready, then moves from there toward
 the request no faster than the model-based reference; the contact estimator watches the leg only
-once its foot is taken as off the ground."""
+once the robot reports its foot off the ground."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import pytest
 
 from hal.fake import open_fake_backend
-from hal.types import JointCommand
+from hal.types import JointCommand, RobotState
 from pedipush.config import load_config
 from pedipush.control.contact import ResidualContactEstimator
 from pedipush.control.learned import (
     LIFT_HEIGHT_M,
     LIFT_START_S,
     LIFT_TIME_S,
-    LIFTED_AFTER_S,
     READY_AFTER_S,
     STAND_FIRST_S,
     lift_cue,
@@ -48,10 +49,22 @@ class _Holding:
         return JointCommand(q, z, z, np.full(12, 60.0), np.full(12, 1.5), observation.state.stamp_s)
 
 
-def _run(goal_of: Callable[[np.ndarray], np.ndarray], seconds: float) -> dict[str, Any]:
-    """A tripod request for fr whose target is ``goal_of(rest foot)``, ticked at 50 Hz."""
+def _run(goal_of: Callable[[np.ndarray], np.ndarray], seconds: float,
+         off_ground: Callable[[float], bool] = lambda t: t >= LIFT_START_S + 0.2) -> dict[str, Any]:  # fmt: skip
+    """A tripod request for fr whose target is ``goal_of(rest foot)``, ticked at 50 Hz; the
+    robot reports fr off the ground when ``off_ground(time since the tripod request)``."""
     cfg = load_config()
     backend = open_fake_backend()
+    read_state = backend.robot.read_state
+    t_req: list[float] = []
+
+    def reading() -> RobotState:
+        st = read_state()
+        if t_req and off_ground(backend.clock.now_s() - t_req[0]):
+            return dataclasses.replace(st, foot_contacts=(True, False, True, True))
+        return st
+
+    backend.robot.read_state = reading  # type: ignore[method-assign]
     rigid = RigidBodyModel()
     est = ResidualContactEstimator(cfg.control.contact, rigid, JointLimits(cfg.robot))
     watched: list[str | None] = []
@@ -66,6 +79,7 @@ def _run(goal_of: Callable[[np.ndarray], np.ndarray], seconds: float) -> dict[st
         task = ControlTask(backend.robot, policy, est, ObservationBuilder(cfg.control.height_scan), rigid,
                            request=lambda: req)  # fmt: skip
         t0 = backend.clock.now_s()
+        t_req.append(t0 + STAND_FIRST_S)
         stamps, ready = [], []
         while backend.clock.now_s() - t0 < seconds:
             backend.clock.sleep_until(backend.clock.now_s() + 0.02)
@@ -102,7 +116,18 @@ def test_phaseless_policy_gets_the_lift_cue_then_a_rate_limited_request_and_is_w
     np.testing.assert_allclose(moving[-1], r["goal"])  # and on it once caught up
     assert not r["ready"][early].any() and r["ready"][late].all()
     lifted_at = [s for s, leg in zip(r["stamps"], r["watched"], strict=True) if leg == "fr"]
-    assert r["watched"][0] is None and min(lifted_at) >= LIFTED_AFTER_S - 0.03
+    assert r["watched"][0] is None and min(lifted_at) == pytest.approx(LIFT_START_S + 0.2, abs=0.03)
+
+
+def test_phaseless_leg_is_watched_from_the_robots_lift_off_flag_and_kept() -> None:
+    """The estimator starts on the leg when the robot reports its foot off the ground (not
+    before the lift cue starts: a flag flickering during the shift is ignored), and a foot that
+    brushes a tread later does not restart it."""
+    flicker = lambda t: 0.3 <= t < 0.4 or 1.5 <= t < 1.6  # noqa: E731
+    r = _run(lambda _rest: np.array([1.0, -0.3, 0.25]), STAND_FIRST_S + 2.5, flicker)
+    watched = np.array([leg == "fr" for leg in r["watched"]])
+    assert not watched[r["stamps"] < 1.5 - 0.03].any()
+    assert watched[r["stamps"] > 1.5 + 0.03].all()  # the flag came back at 1.6 s: still watched
 
 
 def test_phaseless_policy_is_not_sent_back_to_the_ground_by_a_path_starting_at_the_rest_foot() -> None:
