@@ -23,6 +23,8 @@ commands:
   lift_wait_s:
   - 1.8
   - 2.3
+  lift_start_s: 1.2
+  lift_time_s: 0.5
   target_speed_m_s:
   - 0.1
   - 0.25
