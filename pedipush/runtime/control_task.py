@@ -215,7 +215,7 @@ class ControlTask:
             q = self.rigid.config(state.body.position, state.body.quaternion, state.joints.position)
             self._rest = np.asarray(self.rigid.foot_positions(q)[("fl", "fr").index(leg)])
             self._lift_point = lift_cue(self._rest, np.inf)
-            self._foot_ref = lift_cue(self._rest, held)
+            self._foot_ref = self._lift_point.copy()  # replaced by the cue while it runs
         if held < READY_AFTER_S:
             self._foot_ref = lift_cue(self._rest, held)
         elif req.foot_target is not None:
