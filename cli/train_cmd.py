@@ -15,9 +15,13 @@ from cli.common import ConfigOpt, JsonOpt, SetOpt, console, guarded, out, print_
 def _physics_factory(cfg: Any) -> Any:
     from sim_backend.training_env import PedipulationTrainingEnv, TrainingEnvSettings
 
-    def make(num_envs: int, force_n: float, stairs_fraction: float, seed: int) -> PedipulationTrainingEnv:
+    def make(env: Any, force_n: float, seed: int) -> PedipulationTrainingEnv:
         settings = TrainingEnvSettings.from_sim(
-            cfg.sim, num_envs=num_envs, foot_force_max_n=force_n, stairs_fraction=stairs_fraction
+            cfg.sim,
+            num_envs=env.num_envs,
+            foot_force_max_n=force_n,
+            stairs_fraction=env.stairs_fraction,
+            on_stairs_fraction=env.on_stairs_fraction,
         )
         return PedipulationTrainingEnv(settings, cfg.robot, seed=seed)
 

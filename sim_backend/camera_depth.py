@@ -47,6 +47,8 @@ MIN_RAYS_PER_THREAD_SPLIT = 20000
 OFFSCREEN_SAMPLES = 0
 #: GL depth within this fraction of the far plane is "no surface"
 FAR_PLANE_TOLERANCE = 1e-3
+#: GL draws a plane geom as a box this thick below its surface (see :meth:`GLDepth._update`)
+PLANE_BOX_THICKNESS_M = 1e-3
 
 DepthArray = npt.NDArray[np.float32]
 GeomIdArray = npt.NDArray[np.int32]
@@ -208,7 +210,9 @@ class GLDepth:
     the image size and to :data:`OFFSCREEN_SAMPLES` (these apply to every renderer of the model
     made afterwards). Curved geoms are drawn as facets (``vis.quality.numslices``): a cylinder's
     depth is up to ~0.6 % of its radius off the ray caster's exact surface, far below the stereo
-    noise. Only :data:`VISIBLE_GEOM_GROUPS` are drawn, no sites, no decorations.
+    noise. Only :data:`VISIBLE_GEOM_GROUPS` are drawn, no sites, no decorations. Plane geoms are
+    drawn as thin boxes with the same top surface (an infinite plane out to :data:`FAR_M`):
+    MuJoCo draws a plane as a fine grid of quads, which cost about half of a frame in Mesa.
 
     A GL context is current in one thread at a time, so each thread that renders gets its own
     renderer (the realtime sim renders in the reader's thread, the lockstep sim in physics).
@@ -275,6 +279,15 @@ class GLDepth:
             cam.frustum_bottom, cam.frustum_top = -half_h, half_h
             cam.frustum_near, cam.frustum_far = n, self._far
             cam.orthographic = 0
+        scene = r.scene
+        for k in range(scene.ngeom):
+            g = scene.geoms[k]
+            if g.type == mujoco.mjtGeom.mjGEOM_PLANE:
+                half = [s if s > 0 else FAR_M for s in g.size[:2]]  # size 0: infinite that way
+                normal = g.mat.reshape(3, 3)[:, 2]
+                g.type = mujoco.mjtGeom.mjGEOM_BOX
+                g.pos[:] = g.pos - normal * (PLANE_BOX_THICKNESS_M / 2)
+                g.size[:] = [half[0], half[1], PLANE_BOX_THICKNESS_M / 2]
 
     def depth(self, data: mujoco.MjData, out: DepthArray) -> GeomIdArray | None:
         r = self._renderer()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import numpy.typing as npt
+from scipy.special import ndtri
 
 from sim_backend.camera_depth import MAX_RANGE_M, MIN_RANGE_M
 
@@ -15,6 +16,19 @@ EDGE_JUMP_REL = 0.05
 #: A flying pixel's disparity mixes in at most this share of the far surface's: mixes beyond half
 #: way fail the ZED's confidence filter.
 MAX_FLYING_MIX = 0.5
+#: The per-pixel disparity noise and dropout draws are 16-bit words of the generator's raw
+#: output (four per 64-bit word): a normal draw is the word's quantile of N(0, 1)
+#: (:func:`normal_levels`), a dropout draw compares the word with ``dropout``·2¹⁶. About 5× faster
+#: than ``standard_normal`` + ``random`` for a frame (the draws were 40 % of a GL frame).
+DRAW_LEVELS = 1 << 16
+
+
+def normal_levels(levels: int = DRAW_LEVELS) -> npt.NDArray[np.float64]:
+    """``levels`` equiprobable values of N(0, 1): the quantiles at (k + ½)/levels, scaled to unit
+    variance (the unscaled set lacks the tails beyond ±4.3σ, 2·10⁻⁵ of the variance at 2¹⁶)."""
+    q = ndtri((np.arange(levels) + 0.5) / levels)
+    return q / np.sqrt(np.mean(q * q))
+
 
 DepthArray = npt.NDArray[np.float32]
 IndexArray = npt.NDArray[np.intp]
@@ -35,9 +49,8 @@ class StereoNoise:
     4. *Dropout*: a share ``dropout`` of the remaining pixels is lost at random.
 
     float32 arithmetic with buffers reused between frames (one frame at a time per instance).
-    The random draws are float64, in the order and number of the original float64 model, so a
-    seed gives the same noise as before (float32 saves little on drawing and would change every
-    seeded frame).
+    Steps 3 and 4 draw 16-bit words (:data:`DRAW_LEVELS`): the noise is a normal quantised to
+    2¹⁶ levels (|ε| ≤ 4.33σ), the dropout share is ``dropout`` to 1.5·10⁻⁵.
     """
 
     def __init__(
@@ -52,6 +65,8 @@ class StereoNoise:
         flying_prob: float,
         baseline_m: float = ZED_BASELINE_M,
     ) -> None:
+        if not 0.0 <= dropout <= 1.0:
+            raise ValueError(f"dropout must be within [0, 1], got {dropout}")
         self.width, self.height = width, height
         self.fb = np.float32(focal_px * baseline_m)  # disparity (px) · depth (m)
         self.rng = rng
@@ -64,25 +79,29 @@ class StereoNoise:
         self._mask = np.empty((height, width), dtype=bool)
         self._mask2 = np.empty((height, width), dtype=bool)
         self._z = np.empty(n, dtype=np.float32)  # depth after flying pixels
+        self._keep, self._keep2 = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
         self._disp = np.empty(n, dtype=np.float32)
-        self._draw = np.empty(n, dtype=np.float64)
+        self._noise = np.empty(n, dtype=np.float32)
+        self._levels = (normal_levels() * self.sigma_px).astype(np.float32)  # noise (px) per word
+        self._drop_below = np.uint32(round(self.dropout * DRAW_LEVELS))  # a word below it is dropped
 
     def measure(self, z_true: DepthArray) -> tuple[IndexArray, DepthArray]:
         """Measured pixels of ``z_true`` (H·W,): their flat indices (ascending, a new array) and
         measured depth along the optical axis (a new array too)."""
         z = self._flying_pixels(z_true)
-        inside = (z >= MIN_RANGE_M) & (z <= MAX_RANGE_M)  # 0 (no surface) fails the test
-        idx = np.flatnonzero(inside)
-        n = len(idx)
-        disp = np.take(z, idx, out=self._disp[:n])
-        np.divide(self.fb, disp, out=disp)  # disparity (px)
-        noise = self.rng.standard_normal(n, out=self._draw[:n])
-        noise *= self.sigma_px
-        disp += noise  # (cast to float32)
-        keep = disp > 0
-        keep &= self.rng.random(n, out=self._draw[:n]) >= self.dropout
-        idx = idx[keep]
-        z_meas = disp[keep]
+        n = len(z)
+        disp = self._disp
+        with np.errstate(divide="ignore"):  # no surface (0): inf, a hole below
+            np.divide(self.fb, z, out=disp)  # disparity (px), every pixel: one compaction at the end
+        words = self.rng.bit_generator.random_raw((n + 1) // 2).view(np.uint16)  # ≥ 2n words
+        # mode "clip" (never needed: every word is a level): "raise" makes take ~4× slower here
+        disp += np.take(self._levels, words[:n], out=self._noise, mode="clip")
+        keep = np.greater_equal(z, np.float32(MIN_RANGE_M), out=self._keep)  # 0 (no surface) fails
+        keep &= np.less_equal(z, np.float32(MAX_RANGE_M), out=self._keep2)
+        keep &= np.greater(disp, 0, out=self._keep2)
+        keep &= np.greater_equal(words[n : 2 * n], self._drop_below, out=self._keep2)
+        idx = np.flatnonzero(keep)
+        z_meas = disp[idx]
         np.divide(self.fb, z_meas, out=z_meas)
         return idx, z_meas
 

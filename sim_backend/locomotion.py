@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from typing import Protocol
 
 import mujoco
@@ -112,6 +113,56 @@ def _quat_yaw_pitch(yaw: float, pitch: float) -> FloatArray:
     return out
 
 
+#: a foot whose IK misses its terrain spot by more than this cannot stand there
+IK_REACH_TOL_M = 0.01
+
+
+def level_foot_spot(height: Callable[[float, float, bool], float], x: float, y: float, ux: float,
+                    uy: float) -> FloatArray:  # fmt: skip
+    """Foot sphere centre near (x, y): the first of :data:`SHIFTS_M` along (ux, uy) whose terrain
+    is flat (within :data:`FLAT_TOL_M`) for :data:`EDGE_MARGIN_M` either way, else (x, y).
+
+    ``height(px, py, spot)`` is the terrain z at (px, py); ``spot`` says whether the point is a
+    candidate foot spot (the walker refuses one on an object) or an edge probe."""
+    for shift in SHIFTS_M:
+        px, py = x + shift * ux, y + shift * uy
+        h = height(px, py, True)
+        hs = [height(px + s * ux, py + s * uy, False) for s in (-EDGE_MARGIN_M, EDGE_MARGIN_M)]
+        if max(abs(hs[0] - h), abs(hs[1] - h)) < FLAT_TOL_M:
+            return np.array([px, py, h + FOOT_RADIUS_M])
+    return np.array([x, y, height(x, y, False) + FOOT_RADIUS_M])
+
+
+def stance_on_feet(
+    kin: PlantKinematics,
+    xy: tuple[float, float],
+    yaw: float,
+    feet: FloatArray,
+    nominal_feet: FloatArray,
+    joints0: FloatArray,
+    q_lower: FloatArray,
+    q_upper: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(body centre, quaternion, joints, per-leg IK error m) of the four-foot stance on the foot
+    centres ``feet`` (4, 3, world) with the body at ``xy``, yawed: the body sits at the standing
+    height above the mean foot height, pitched with the front/hind height difference (capped at
+    :data:`MAX_PITCH_RAD`); the joints (IK from ``joints0``) are clipped to the limits."""
+    front, hind = feet[:2, 2].mean(), feet[2:, 2].mean()
+    span = float(nominal_feet[:2, 0].mean() - nominal_feet[2:, 0].mean())
+    pitch = float(np.clip(-np.arctan2(front - hind, span), -MAX_PITCH_RAD, MAX_PITCH_RAD))
+    quat = _quat_yaw_pitch(yaw, pitch)
+    rot9 = np.zeros(9)
+    mujoco.mju_quat2Mat(rot9, quat)
+    rot = rot9.reshape(3, 3)
+    centre = np.array([xy[0], xy[1], feet[:, 2].mean() - FOOT_RADIUS_M + standing_body_height()])
+    joints = np.array(joints0, dtype=np.float64)
+    err = np.zeros(4)
+    for leg in range(4):
+        sol, err[leg] = kin.leg_ik(leg, rot.T @ (feet[leg] - centre), joints)
+        joints[3 * leg : 3 * leg + 3] = np.clip(sol, q_lower[3 * leg : 3 * leg + 3], q_upper[3 * leg : 3 * leg + 3])
+    return centre, quat, joints, err
+
+
 class Blocked(Exception):
     """The path is blocked (object under a foot or touching the robot, foot out of reach)."""
 
@@ -140,7 +191,6 @@ class KinematicWalker:
         self._geomgroup[ROBOT_GEOM_GROUP] = 0
         self._nominal_feet = robot.kin.foot_positions_body(STANDING_JOINTS)  # (4, 3) body frame
         self._foot_sites = list(robot.foot_site_ids)
-        self._height = standing_body_height()
         self._status = WalkStatus(WalkState.IDLE)
         self._goal: WalkGoal | None = None
         self._phase = "idle"
@@ -227,15 +277,14 @@ class KinematicWalker:
         self, x: float, y: float, ux: float, uy: float, z_top: float, allow_objects: bool = False
     ) -> FloatArray:
         """Foot sphere centre near (x, y), shifted along (ux, uy) off height steps."""
-        for shift in SHIFTS_M:
-            px, py = x + shift * ux, y + shift * uy
+
+        def height(px: float, py: float, spot: bool) -> float:
             h, g = self.terrain_height(px, py, z_top)
-            if not allow_objects and not self._is_terrain(g):
+            if spot and not allow_objects and not self._is_terrain(g):
                 raise Blocked(f"foot target on {mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, g)}")
-            hs = [self.terrain_height(px + s * ux, py + s * uy, z_top)[0] for s in (-EDGE_MARGIN_M, EDGE_MARGIN_M)]
-            if max(abs(hs[0] - h), abs(hs[1] - h)) < FLAT_TOL_M:
-                return np.array([px, py, h + FOOT_RADIUS_M])
-        return np.array([x, y, self.terrain_height(x, y, z_top)[0] + FOOT_RADIUS_M])
+            return h
+
+        return level_foot_spot(height, x, y, ux, uy)
 
     def stance(
         self, x: float, y: float, yaw: float, feet_xy: FloatArray | None = None, allow_objects: bool = False
@@ -256,22 +305,12 @@ class KinematicWalker:
             else:
                 fx, fy = feet_xy[leg]
             feet[leg] = self._foot_spot(float(fx), float(fy), c, s, z_top, allow_objects)
-        front, hind = feet[:2, 2].mean(), feet[2:, 2].mean()
-        span = float(self._nominal_feet[:2, 0].mean() - self._nominal_feet[2:, 0].mean())
-        pitch = float(np.clip(-np.arctan2(front - hind, span), -MAX_PITCH_RAD, MAX_PITCH_RAD))
-        quat = _quat_yaw_pitch(yaw, pitch)
-        rot9 = np.zeros(9)
-        mujoco.mju_quat2Mat(rot9, quat)
-        rot = rot9.reshape(3, 3)
-        centre = np.array([x, y, feet[:, 2].mean() - FOOT_RADIUS_M + self._height])
-        joints = self._joints.copy()
+        centre, quat, joints, err = stance_on_feet(
+            r.kin, (x, y), yaw, feet, self._nominal_feet, self._joints, r.q_lower, r.q_upper
+        )
         for leg in range(4):
-            target_body = rot.T @ (feet[leg] - centre)
-            sol, err = r.kin.leg_ik(leg, target_body, joints)
-            sol = np.clip(sol, r.q_lower[3 * leg : 3 * leg + 3], r.q_upper[3 * leg : 3 * leg + 3])
-            joints[3 * leg : 3 * leg + 3] = sol
-            if err > 0.01:
-                raise Blocked(f"leg {leg} cannot reach the terrain (IK error {err:.3f} m)")
+            if err[leg] > IK_REACH_TOL_M:
+                raise Blocked(f"leg {leg} cannot reach the terrain (IK error {err[leg]:.3f} m)")
         return centre, quat, joints
 
     def home_from_feet(self) -> FloatArray:

@@ -12,8 +12,12 @@ import numpy as np
 from hal.types import LEG_NAMES, NUM_JOINTS, BodyState, FloatArray, JointState, RobotState
 from pedipush.config import RobotConfig, SimConfig
 from sim_backend import names
+from sim_backend.kinematics import PlantKinematics
+from sim_backend.locomotion import IK_REACH_TOL_M, level_foot_spot, stance_on_feet
 from sim_backend.sensing import tilted_quat
 from sim_backend.spot_model import (
+    DESCRIPTION,
+    STANDING_JOINTS,
     actuator_ids,
     joint_dof_adr,
     joint_qpos_adr,
@@ -53,6 +57,11 @@ class TrainingEnvSettings:
     stair_run_m: tuple[float, float] = (0.26, 0.34)
     stair_steps: int = 3
     stair_distance_m: tuple[float, float] = (0.50, 0.68)  # body centre → first riser
+    #: of the stair episodes, this share starts standing on the staircase (as the loop's robot
+    #: does between pushes: feet on different treads, body pitched), the front feet this far
+    #: past the first riser; the others start on the ground in front of it
+    on_stairs_fraction: float = 0.0
+    on_stairs_front_m: tuple[float, float] = (-0.05, 0.4)  # tread 1 (or 2): the loop pushes from there
     start_yaw_rad: tuple[float, float] = (-0.08, 0.08)
     foot_friction: tuple[float, float] = (0.6, 1.0)
     base_mass_add_kg: tuple[float, float] = (-1.0, 3.0)
@@ -155,6 +164,8 @@ class PedipulationTrainingEnv:
         self._lleg = np.array([m.body(b).id for b in names.LOWER_LEG_BODIES])
         self._foot_site = np.array([m.site(s).id for s in names.FOOT_SITES])
         self._foot_geom = np.array([m.geom(g).id for g in names.FOOT_GEOMS])
+        self._kin = PlantKinematics(spec=robot_spec())  # nominal: stances on the stairs
+        self._nominal_feet = self._kin.foot_positions_body(STANDING_JOINTS)
         for i in range(self.num_envs):
             self._start(i)
 
@@ -205,7 +216,13 @@ class PedipulationTrainingEnv:
         ep = self.episodes[i]
         m, d = ep.model, ep.data
         mujoco.mj_resetData(m, d)
-        q = standing_qpos(0.0, 0.0, self._u(self.s.start_yaw_rad), 0.0)
+        yaw = self._u(self.s.start_yaw_rad)
+        q = standing_qpos(0.0, 0.0, yaw, 0.0)
+        # (no draw at share 0: the episode stream of runs from before the option stays the same)
+        if ep.terrain.stairs and self.s.on_stairs_fraction > 0 and self.rng.uniform() < self.s.on_stairs_fraction:
+            on_stairs = self._stance_on_stairs(ep.terrain, yaw)
+            if on_stairs is not None:
+                q = on_stairs
         d.qpos[self._rq : self._rq + 7] = q[:7]
         d.qpos[self._qadr] = q[7:]
         kp = np.array(self.robot.kp.per_joint())
@@ -217,8 +234,32 @@ class PedipulationTrainingEnv:
         ep.force_until_s = 0.0
         ep.disturbed_leg = None
 
+    def _stance_on_stairs(self, terrain: TrainingTerrain, yaw: float) -> FloatArray | None:
+        """Robot qpos (19,) standing on the staircase (the sim walker's stance rule: feet off the
+        tread edges, body pitched with the treads), front feet a random distance past the first
+        riser; None when a leg cannot reach (the episode then starts in front of the stairs)."""
+        front_x = float(self._nominal_feet[:2, 0].mean())
+        x = terrain.x0_m + self._u(self.s.on_stairs_front_m) - front_x
+        c, s = math.cos(yaw), math.sin(yaw)
+
+        def height(px: float, py: float, spot: bool) -> float:
+            return float(terrain.heights(np.array([[px, py]]))[0])
+
+        feet = np.array([
+            level_foot_spot(height, x + c * p[0] - s * p[1], s * p[0] + c * p[1], c, s) for p in self._nominal_feet
+        ])  # fmt: skip
+        centre, quat, joints, err = stance_on_feet(
+            self._kin, (x, 0.0), yaw, feet, self._nominal_feet, STANDING_JOINTS, DESCRIPTION.joint_lower,
+            DESCRIPTION.joint_upper,
+        )  # fmt: skip
+        if float(err.max()) > IK_REACH_TOL_M:
+            log.debug("no stance on the stairs at x %.2f (IK error %.3f m)", x, float(err.max()))
+            return None
+        return np.concatenate([centre, quat, joints])
+
     def reset(self, i: int) -> None:
-        """New randomised world for env ``i``, robot standing at the origin facing +x."""
+        """New randomised world for env ``i``: the robot stands facing +x, at the origin or (a share
+        of the stair episodes, ``on_stairs_fraction``) on the staircase."""
         self.episodes[i] = self._build()
         self._start(i)
 

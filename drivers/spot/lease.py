@@ -72,7 +72,8 @@ class LeaseRetainer:
                 )
                 return
             except LeaseError as e:  # the wallet no longer holds it (NoSuchLease, not owned)
-                self._lose(f"lease revoked ({type(e).__name__})")
+                owner = self._holder()
+                self._lose(f"lease revoked ({type(e).__name__}{f', now held by {owner}' if owner else ''})")
                 return
             except RpcError as e:
                 self.transport_errors += 1
@@ -86,6 +87,17 @@ class LeaseRetainer:
                     return
             else:
                 self.last_ok_s = time.monotonic()
+
+    def _holder(self) -> str:
+        """The client now holding the resource, as the robot lists it ("" when unknown): the SDK's
+        wallet drops a lease the robot refused to another call, so the retain alone cannot say."""
+        from bosdyn.client.exceptions import Error as BosdynError
+
+        try:
+            rows = [r for r in self._client.list_leases(timeout=LEASE_RETAIN_TIMEOUT_S) if r.resource == self.resource]
+        except BosdynError:
+            return ""
+        return rows[0].lease_owner.client_name if rows else ""
 
     def shutdown(self, return_lease: bool = True) -> None:
         """Stop retaining; return the lease when we still hold it."""

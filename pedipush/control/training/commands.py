@@ -84,14 +84,17 @@ def sample_schedule(rng: np.random.Generator, feet: FloatArray, heights: Heights
 
     if rng.uniform() < s.sweep_fraction:  # the bench's lateral sweep over the step ahead
         x = rest[0] + rng.uniform(0.25, 0.45)
-        y0 = rest[1] - side * 0.08
+        # outward (the bench's) or, a share of them, inward (a push towards the body's midline);
+        # no draw at share 0: the episode stream of runs from before the option stays the same
+        way = -side if s.inward_sweep_fraction > 0 and rng.uniform() < s.inward_sweep_fraction else side
+        y0 = rest[1] - way * 0.08
         z = z_at(x, y0, s.push_height_m)
-        z = max(z, float(heights(np.array([[x, y0 + side * 0.3]]))[0]) + s.push_height_m)
+        z = max(z, float(heights(np.array([[x, y0 + way * 0.3]]))[0]) + s.push_height_m)
         go(np.array([x, y0, z + 0.06]), 0.25)
         go(np.array([x, y0, z]), 0.25)
         hold(0.4)
         length = _u(rng, s.sweep_length_m)
-        go(np.array([x, y0 + side * length, z]), _u(rng, s.sweep_speed_m_s))
+        go(np.array([x, y0 + way * length, z]), _u(rng, s.sweep_speed_m_s))
         hold(0.3)
         go(knots[-1][1] + np.array([0.0, 0.0, 0.06]), 0.15)
     else:  # random waypoints in the leg's workspace

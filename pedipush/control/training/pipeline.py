@@ -22,13 +22,13 @@ from pedipush.control.training.bc import collect, fit, student_fn
 from pedipush.control.training.export import export_policy, make_sidecar
 from pedipush.control.training.networks import freeze_normalizer, make_actor
 from pedipush.control.training.ppo import PedipulationVecEnv, fine_tune, make_runner
-from pedipush.control.training.presets import TrainingPreset
+from pedipush.control.training.presets import EnvPreset, TrainingPreset
 from pedipush.control.training.task import PedipulationPhysics, PedipulationTask
 
 log = logging.getLogger(__name__)
 
-#: physics(num_envs, foot_force_max_n, stairs_fraction, seed) — built by the caller (cli/)
-PhysicsFactory = Callable[[int, float, float, int], PedipulationPhysics]
+#: physics(env preset, foot_force_max_n, seed) — built by the caller (cli/)
+PhysicsFactory = Callable[[EnvPreset, float, int], PedipulationPhysics]
 #: progress(stage, done, total, reward, tracking RMS m)
 Progress = Callable[[str, int, int, float, float], None]
 
@@ -119,8 +119,7 @@ def train_policy(
     rounds = bc.rounds if iterations_limit is None else min(bc.rounds, iterations_limit)
 
     # ---------------------------------------------------------------- behaviour cloning / DAgger
-    n = preset.env.num_envs
-    bc_phys = physics(n, bc.expert_force_max_n, preset.env.stairs_fraction, preset.seed)
+    bc_phys = physics(preset.env, bc.expert_force_max_n, preset.seed)
     task = PedipulationTask(bc_phys, io, preset, control, cfg.robot, seed=preset.seed)
     actor = make_actor(preset, task.obs_dim, 12)
     done = int(state["bc_rounds_done"])
@@ -162,7 +161,7 @@ def train_policy(
     ppo_history: list[dict[str, float]] = []
     final = actor
     if iters > 0:
-        ppo_phys = physics(n, preset.env.foot_force_max_n, preset.env.stairs_fraction, preset.seed + 1000)
+        ppo_phys = physics(preset.env, preset.env.foot_force_max_n, preset.seed + 1000)
         ppo_task = PedipulationTask(ppo_phys, io, preset, control, cfg.robot, seed=preset.seed + 1000)
         env = PedipulationVecEnv(ppo_task, preset.model_dump(mode="json"))
         stdout_log = run_dir / "rsl_rl.log"

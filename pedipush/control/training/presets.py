@@ -23,6 +23,7 @@ class CommandSettings(_Strict):
     episode_s: Pos = 13.0
     stand_fraction: Annotated[float, Field(ge=0, le=1)] = 0.15  # both flags 0 all episode
     sweep_fraction: Annotated[float, Field(ge=0, le=1)] = 0.5  # of push episodes: the bench's sweep
+    inward_sweep_fraction: Annotated[float, Field(ge=0, le=1)] = 0.0  # of the sweeps: towards the midline
     flag_on_s: tuple[float, float] = (0.2, 1.0)  # flags set after this long on four legs
     lift_wait_s: tuple[float, float] = (1.8, 2.3)  # the path starts this long after the request
     lift_start_s: Pos = LIFT_START_S  # target = rest foot this long, then rises (the expert's lift)
@@ -57,6 +58,9 @@ class EnvPreset(_Strict):
     num_envs: PosInt = 8
     foot_force_max_n: Annotated[float, Field(ge=0)] = 50.0
     stairs_fraction: Annotated[float, Field(ge=0, le=1)] = 0.6
+    #: of the stair episodes, the share that starts standing on the staircase (body pitched, feet
+    #: on different treads: the loop's stances between pushes) instead of in front of it
+    on_stairs_fraction: Annotated[float, Field(ge=0, le=1)] = 0.0
 
 
 class BCSettings(_Strict):

@@ -169,3 +169,42 @@ def test_state_from_an_arm_robots_stream_and_the_vision_frame() -> None:
     expect = np.linalg.inv(odom_T_vision()) @ body.matrix()
     np.testing.assert_allclose([v.position.x, v.position.y, v.position.z], expect[:3, 3], atol=1e-9)
     assert not np.allclose(expect[:3, 3], body.position)  # vision is not at the body pose
+
+
+def test_a_lease_dropped_from_the_wallet_names_the_new_holder() -> None:
+    """The SDK's wallet drops a lease another call found taken; the keep-alive then cannot retain
+    it and asks the robot who holds the body now (real wallet and protos, a stand-in client)."""
+    from bosdyn.api import lease_pb2
+    from bosdyn.client.exceptions import ServiceUnavailableError
+    from bosdyn.client.lease import Lease, LeaseWallet
+
+    from drivers.spot.lease import LeaseRetainer
+
+    class _Client:
+        def __init__(self, listing_fails: bool) -> None:
+            self.lease_wallet = LeaseWallet()
+            ours = lease_pb2.Lease(resource="body", epoch="e", sequence=[1])
+            self.lease_wallet.add(Lease(ours))
+            # a command was refused (what the SDK's processors report): the wallet drops the lease
+            self.lease_wallet.on_lease_use_result(lease_pb2.LeaseUseResult(
+                status=lease_pb2.LeaseUseResult.STATUS_OLDER, attempted_lease=ours,
+                latest_known_lease=lease_pb2.Lease(resource="body", epoch="e", sequence=[2])))  # fmt: skip
+            self.listing_fails = listing_fails
+
+        def retain_lease(self, lease, timeout=None):  # type: ignore[no-untyped-def]
+            raise AssertionError("no lease to retain")
+
+        def list_leases(self, timeout=None):  # type: ignore[no-untyped-def]
+            if self.listing_fails:
+                raise ServiceUnavailableError(None, "down")
+            row = lease_pb2.LeaseResource(resource="body")
+            row.lease_owner.client_name = "tablet-7"
+            return [lease_pb2.LeaseResource(resource="arm"), row]
+
+    for fails, expect in ((False, "lease revoked (LeaseNotOwnedByWallet, now held by tablet-7)"),
+                          (True, "lease revoked (LeaseNotOwnedByWallet)")):  # fmt: skip
+        lost: list[str] = []
+        r = LeaseRetainer(_Client(fails), lost.append, interval_s=0.01)
+        r.start()
+        r._thread.join(timeout=2.0)
+        assert lost == [expect]

@@ -1,4 +1,4 @@
-"""The float32 stereo noise model has the statistics of the original float64 one (kept here as the reference)."""
+"""The float32 stereo noise model (16-bit draws) has the statistics of the float64 original (the reference here)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 from scipy import stats
 
 from sim_backend.camera_depth import MAX_RANGE_M, MIN_RANGE_M
-from sim_backend.camera_noise import ZED_BASELINE_M, StereoNoise
+from sim_backend.camera_noise import DRAW_LEVELS, ZED_BASELINE_M, StereoNoise, normal_levels
 
 W, H, F = 320, 180, 150.0
 SIGMA_PX, DROPOUT, FLYING = 0.2, 0.05, 0.5
@@ -109,11 +109,9 @@ def _summary(z: np.ndarray, frames: list[tuple[np.ndarray, np.ndarray]]) -> dict
 
 def test_noise_statistics_match_the_reference_model() -> None:
     z = _scene()
-    new_frames, ref_frames = _run_new(z, 7), _run_ref(z, 7)
-    # the draws are the reference's (float64, same order): a seed gives the same frame, up to float32
-    for (i_new, z_new), (i_ref, z_ref) in zip(new_frames, ref_frames, strict=True):
-        assert np.array_equal(i_new, i_ref)
-        assert np.allclose(z_new, z_ref, rtol=1e-5)
+    new_frames, ref_frames = _run_new(z, 7), _run_ref(z, 8)
+    assert all(zm.dtype == np.float32 for _, zm in new_frames)
+    assert np.array_equal(_run_new(z, 7)[0][1], new_frames[0][1])  # a seed gives the same frames
     new, ref = _summary(z, new_frames), _summary(z, ref_frames)
     in_range = ((z >= MIN_RANGE_M) & (z <= MAX_RANGE_M)).sum()
     print(
@@ -138,6 +136,29 @@ def test_noise_statistics_match_the_reference_model() -> None:
     assert new["moved"] == pytest.approx(ref["moved"], abs=0.03)
     ks_edge = stats.ks_2samp(new["edge_err"], ref["edge_err"])
     assert ks_edge.pvalue > 1e-3, ks_edge
+
+
+def test_the_quantised_normal_draw_is_a_unit_normal_to_its_resolution() -> None:
+    q = normal_levels()
+    assert len(q) == DRAW_LEVELS and np.all(np.diff(q) > 0)
+    assert np.allclose(q, -q[::-1]) and abs(np.mean(q)) < 1e-12
+    assert np.mean(q * q) == pytest.approx(1.0, abs=1e-12)
+    assert 4.3 < q[-1] < 4.4  # the tail it cannot draw: 1.5e-5 of the mass
+    # equiprobable levels at the normal's quantiles: the CDF is met to within one level
+    cdf = stats.norm.cdf(q)
+    assert np.max(np.abs(cdf - (np.arange(DRAW_LEVELS) + 0.5) / DRAW_LEVELS)) < 1.0 / DRAW_LEVELS
+
+
+def test_dropout_share_and_bounds() -> None:
+    z = np.full(W * H, 2.0, dtype=np.float32)
+    for dropout in (0.0, 0.02, 0.3, 1.0):
+        noise = StereoNoise(
+            W, H, F, np.random.default_rng(1), disparity_noise_px=SIGMA_PX, dropout=dropout, flying_prob=0.0
+        )
+        kept = np.mean([len(noise.measure(z)[0]) for _ in range(3)]) / len(z)
+        assert kept == pytest.approx(1 - dropout, abs=4 * np.sqrt(dropout * (1 - dropout) / (3 * len(z))) + 1e-9)
+    with pytest.raises(ValueError, match="dropout"):
+        StereoNoise(W, H, F, np.random.default_rng(1), disparity_noise_px=SIGMA_PX, dropout=1.5, flying_prob=0.0)
 
 
 def test_without_flying_pixels_and_dropout_every_in_range_pixel_is_measured() -> None:

@@ -84,6 +84,27 @@ def test_schedules_stand_push_and_release() -> None:
     assert kinds == {None, "fl", "fr"}
 
 
+def test_sweeps_go_outward_or_by_their_share_inward() -> None:
+    feet = np.array([[0.3, 0.17, 0.036], [0.3, -0.17, 0.036], [-0.3, 0.17, 0.036], [-0.3, -0.17, 0.036]])
+
+    def flat(xy: np.ndarray) -> np.ndarray:
+        return np.zeros(len(xy))
+
+    def sweep_ways(share: float) -> list[float]:
+        s = CommandSettings(stand_fraction=0.0, sweep_fraction=1.0, inward_sweep_fraction=share)
+        rng, ways = np.random.default_rng(4), []
+        for _ in range(200):
+            sch = sample_schedule(rng, feet, flat, s)
+            outward = 1.0 if sch.leg == "fl" else -1.0
+            path = [p for t, p in sch.knots if t > sch.lifted_s]
+            ways.append(float(np.sign((path[3][1] - path[2][1]) * outward)))  # the sweep's own move
+        return ways
+
+    assert set(sweep_ways(0.0)) == {1.0}  # the bench's sweep: outward only
+    inward = sweep_ways(0.4).count(-1.0) / 200
+    assert 0.3 < inward < 0.5
+
+
 def test_lift_cue_is_the_experts_lift() -> None:
     """The phase-less runtime's lift cue, the training schedule's and the model-based expert's
     timing are one: the rest foot through shift + unload, then its smoothstep lift."""

@@ -14,7 +14,7 @@ from pedipush.control.learned import LearnedPedipulator
 from pedipush.control.observation import ObservationBuilder
 from pedipush.control.settings import LearnedSettings
 from pedipush.control.training.pipeline import STATE_FILE, ship_policy, train_policy
-from pedipush.control.training.presets import PRESETS
+from pedipush.control.training.presets import PRESETS, EnvPreset
 from sim_backend.training_env import PedipulationTrainingEnv, TrainingEnvSettings
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
@@ -23,9 +23,11 @@ pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_tiny_run_exports_loads_and_resumes(tmp_path: Path) -> None:
     cfg = load_config()
 
-    def physics(n: int, force: float, stairs: float, seed: int) -> PedipulationTrainingEnv:
+    def physics(env: EnvPreset, force: float, seed: int) -> PedipulationTrainingEnv:
         return PedipulationTrainingEnv(
-            TrainingEnvSettings.from_sim(cfg.sim, num_envs=n, foot_force_max_n=force, stairs_fraction=stairs),
+            TrainingEnvSettings.from_sim(cfg.sim, num_envs=env.num_envs, foot_force_max_n=force,
+                                         stairs_fraction=env.stairs_fraction,
+                                         on_stairs_fraction=env.on_stairs_fraction),
             cfg.robot, seed=seed,
         )  # fmt: skip
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from pedipush.config import load_config
+from sim_backend.spot_model import FOOT_RADIUS_M
 from sim_backend.training_env import PedipulationTrainingEnv, TrainingEnvSettings
 
 
@@ -35,6 +36,33 @@ def test_stand_command_holds_and_stairs_match_heights(cfg) -> None:  # type: ign
             dist = mujoco.mj_ray(ep.model, ep.data, np.array([x, 0.0, 2.0]), np.array([0.0, 0.0, -1.0]),
                                  None, 1, -1, geomid)  # fmt: skip
             assert 2.0 - dist == pytest.approx(terrain.heights(np.array([[x, 0.0]]))[0], abs=1e-6)
+
+
+def test_on_stairs_starts_stand_on_the_treads_pitched_and_hold(cfg) -> None:  # type: ignore[no-untyped-def]
+    n = 6
+    env = PedipulationTrainingEnv(TrainingEnvSettings.from_sim(cfg.sim, num_envs=n, stairs_fraction=1.0,
+                                                               on_stairs_fraction=1.0, foot_force_max_n=0.0),
+                                  cfg.robot, seed=3)  # fmt: skip
+    pitched = 0
+    for i in range(n):
+        feet, terrain = env.foot_positions(i), env.terrain(i)
+        ground = terrain.heights(feet[:, :2])
+        # every foot sphere rests on the terrain below it (the stance is the nominal model's: the
+        # randomised plant's links differ by millimetres)
+        assert np.allclose(feet[:, 2] - ground, FOOT_RADIUS_M, atol=4e-3)
+        if ground[:2].mean() > ground[2:].mean() + 0.1:
+            pitched += 1
+            assert env.state(i).body.rotation()[2, 0] > 0.2  # nose up: the body pitched with the treads
+    assert pitched >= n // 2
+    kp = np.array(cfg.robot.kp.per_joint()) * 2  # stiff plain PD, as above (no gravity feed-forward)
+    kd = np.array(cfg.robot.kd.per_joint()) * 4
+    q0 = np.stack([env.state(i).joints.position for i in range(n)])
+    before = np.stack([env.foot_positions(i) for i in range(n)])
+    for _ in range(50):  # 1 s of PD at the start pose: the stance holds (flat starts slide ~1.5 cm)
+        res = env.step(q0, np.zeros((n, 12)), np.zeros((n, 12)), kp, kd)
+        assert not res.terminated.any()
+    moved = np.linalg.norm(np.stack([env.foot_positions(i) for i in range(n)]) - before, axis=2)
+    assert moved.max() < 0.03, moved
 
 
 def test_tilt_and_trunk_contact_terminate_and_reset_restores(cfg) -> None:  # type: ignore[no-untyped-def]
