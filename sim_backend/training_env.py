@@ -73,7 +73,7 @@ class TrainingEnvSettings:
     foot_force_max_n: float = 50.0  # per axis, on the disturbed (manipulating) foot
     foot_force_hold_s: tuple[float, float] = (2.0, 4.0)
     foot_force_zero_prob: float = 0.3  # a drawn force is zero this often (quiet spells)
-    max_tilt_deg: float = 30.0  # termination
+    max_tilt_deg: float = 30.0  # termination: the body's tilt from its start attitude
     encoder_noise_rad: float = 1e-4  # as SimConfig (the plant's sensor model)
     joint_torque_noise_nm: float = 0.2
     imu_attitude_noise_deg: float = 0.05
@@ -135,6 +135,7 @@ class _Episode:
     latency_steps: int = 0  # physics steps the previous command still acts after a new one
     imu_bias: FloatArray = field(default_factory=lambda: np.zeros(2))
     command: tuple[FloatArray, ...] | None = None  # the last one applied
+    up0: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))  # body z axis at the start
 
 
 class PedipulationTrainingEnv:
@@ -230,6 +231,7 @@ class PedipulationTrainingEnv:
         self._apply(ep, q[7:], np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS), kp, kd)
         ep.command = None
         mujoco.mj_forward(m, d)
+        ep.up0 = d.xmat[self._base].reshape(3, 3)[:, 2].copy()
         ep.force[:] = 0.0
         ep.force_until_s = 0.0
         ep.disturbed_leg = None
@@ -318,7 +320,10 @@ class PedipulationTrainingEnv:
             self._apply(ep, position[i], velocity[i], load[i], kp_n[i], kd_n[i])
             mujoco.mj_step(ep.model, ep.data, nstep=self.decimation - late)
             trunk[i] = self._trunk_contact(ep)
-            tilt[i] = math.degrees(math.acos(float(np.clip(ep.data.xmat[self._base, 8], -1.0, 1.0))))
+            # from the start attitude: a stance pitched on the stairs is not a fall (level starts:
+            # the tilt from vertical)
+            up = ep.data.xmat[self._base].reshape(3, 3)[:, 2]
+            tilt[i] = math.degrees(math.acos(float(np.clip(up @ ep.up0, -1.0, 1.0))))
             torque[i] = ep.data.actuator_force[self._act]
         bad = ~np.isfinite(torque).all(axis=1)
         term = trunk | (tilt > self.s.max_tilt_deg) | bad

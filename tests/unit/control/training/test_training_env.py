@@ -63,6 +63,7 @@ def test_on_stairs_starts_stand_on_the_treads_pitched_and_hold(cfg) -> None:  # 
         assert not res.terminated.any()
     moved = np.linalg.norm(np.stack([env.foot_positions(i) for i in range(n)]) - before, axis=2)
     assert moved.max() < 0.03, moved
+    assert res.tilt_deg.max() < 5.0  # the tilt that terminates is from the start attitude, not from vertical
 
 
 def test_tilt_and_trunk_contact_terminate_and_reset_restores(cfg) -> None:  # type: ignore[no-untyped-def]
