@@ -22,6 +22,7 @@ def _physics_factory(cfg: Any) -> Any:
             foot_force_max_n=force_n,
             stairs_fraction=env.stairs_fraction,
             on_stairs_fraction=env.on_stairs_fraction,
+            on_stairs_front_m=env.on_stairs_front_m,
         )
         return PedipulationTrainingEnv(settings, cfg.robot, seed=seed)
 

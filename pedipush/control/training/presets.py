@@ -61,6 +61,7 @@ class EnvPreset(_Strict):
     #: of the stair episodes, the share that starts standing on the staircase (body pitched, feet
     #: on different treads: the loop's stances between pushes) instead of in front of it
     on_stairs_fraction: Annotated[float, Field(ge=0, le=1)] = 0.0
+    on_stairs_front_m: tuple[float, float] = (-0.05, 0.4)  # the front feet this far past the first riser
 
 
 class BCSettings(_Strict):

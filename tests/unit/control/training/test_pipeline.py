@@ -27,7 +27,8 @@ def test_tiny_run_exports_loads_and_resumes(tmp_path: Path) -> None:
         return PedipulationTrainingEnv(
             TrainingEnvSettings.from_sim(cfg.sim, num_envs=env.num_envs, foot_force_max_n=force,
                                          stairs_fraction=env.stairs_fraction,
-                                         on_stairs_fraction=env.on_stairs_fraction),
+                                         on_stairs_fraction=env.on_stairs_fraction,
+                                         on_stairs_front_m=env.on_stairs_front_m),
             cfg.robot, seed=seed,
         )  # fmt: skip
 

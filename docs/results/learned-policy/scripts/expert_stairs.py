@@ -1,0 +1,33 @@
+import sys; sys.path.insert(0, "/work/main")
+import numpy as np, math
+from pedipush.config import load_config
+from pedipush.control.learned import PolicyIO
+from pedipush.control.training.export import make_sidecar
+from pedipush.control.training.pipeline import expert_control
+from pedipush.control.training.presets import PRESETS
+from pedipush.control.training.task import PedipulationTask
+from sim_backend.training_env import PedipulationTrainingEnv, TrainingEnvSettings
+cfg = load_config()
+frac = float(sys.argv[1]); front = tuple(map(float, sys.argv[2].split(","))) if len(sys.argv) > 2 else (-0.05, 0.4)
+p = PRESETS["cpu-small"]
+n = 8
+env = PedipulationTrainingEnv(TrainingEnvSettings.from_sim(cfg.sim, num_envs=n, foot_force_max_n=30.0, stairs_fraction=1.0, on_stairs_fraction=frac, on_stairs_front_m=front), cfg.robot, seed=11)
+io = PolicyIO(make_sidecar(p, cfg.robot, cfg.control.height_scan.num_points, cfg.runtime.rates_hz.control))
+task = PedipulationTask(env, io, p, expert_control(cfg, p), cfg.robot, seed=11)
+start_tilt = [math.degrees(math.acos(np.clip(env.episodes[i].data.xmat[env._base, 8], -1, 1))) for i in range(n)]
+eps = 0; falls = []
+orig = env.step
+last = {}
+def step(*a):
+    r = orig(*a); last['r'] = r; return r
+env.step = step
+for k in range(650):
+    a = task.expert_actions()
+    info = task.step(a)
+    for i in np.flatnonzero(info.terminated):
+        r = last['r']; falls.append((k, int(i), round(start_tilt[i], 1), 'trunk' if r.trunk_contact[i] else f"tilt {r.tilt_deg[i]:.0f}"))
+    for i in np.flatnonzero(info.terminated | info.timeout):
+        eps += 1
+        start_tilt[i] = math.degrees(math.acos(np.clip(env.episodes[i].data.xmat[env._base, 8], -1, 1)))
+print("episodes ended", eps, "falls", len(falls))
+print(falls[:20])
