@@ -679,6 +679,7 @@ class TaskPlanExecutor:
             remaining <= thresh
             and remaining > self.settings.top_up_short_m
             and self._rec.retries < self.settings.max_retries
+            and self._push.peak_force_n > 0.0  # a push that never touched it: the next would not either
         ):
             self._rec.retries += 1
             self._settle = f"at the primitive's end ({remaining * 100:.1f} cm short)"

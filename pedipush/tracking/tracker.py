@@ -78,8 +78,10 @@ def _locked(fn: F) -> F:
 FRAGMENT_VOLUME = 0.5
 
 
-def _fragment(det: OrientedBox, tracked: OrientedBox) -> bool:
-    return float(np.prod(det.size)) < FRAGMENT_VOLUME * float(np.prod(tracked.size))
+def _fragment(det: OrientedBox, tracked: OrientedBox, seen_m3: float = 0.0) -> bool:
+    """``det`` holds less than FRAGMENT_VOLUME of ``tracked`` (or of ``seen_m3``, the largest view
+    of the object so far, when that is larger: a model worn down by slivers is no reference)."""
+    return float(np.prod(det.size)) < FRAGMENT_VOLUME * max(float(np.prod(tracked.size)), seen_m3)
 
 
 #: a detection holding at least this share of the footprints of two or more tracked objects is
@@ -129,6 +131,7 @@ class _Track:
     reobserve: ReobservationRequest | None = None
     height_m: float | None = None  # tallest view before any push (what confident views showed)
     depth_m: float | None = None  # deepest view (stair x) that saw the top face, not a completed guess
+    seen_m3: float = 0.0  # largest box volume of a view ICP placed on the model (or the first view)
     pushed: bool = False
 
 
@@ -376,9 +379,10 @@ class Tracker:
                 merge.cloud, self._stairs(), self.world.ground_z, yaw=det.box.yaw, extent_pct=MERGED_EXTENT_PCT
             )
             box = union_box(merged, det.box)
+            t.seen_m3 = max(t.seen_m3, float(np.prod(det.box.size)))
         else:
             rep.rejected.append(obj.id)
-            if _fragment(det.box, target):
+            if _fragment(det.box, target, t.seen_m3):
                 # a sliver ICP cannot place (at the image border, half hidden by a leg or the
                 # body, the object split by DBSCAN) says the object is there but not where its
                 # faces are: the model (after a push, its prediction) stays as it was, awaiting a
@@ -541,6 +545,7 @@ class Tracker:
             obj = self.world.set_primitives(obj.id, det.primitives)
         t = self._track(obj)
         t.height_m = float(det.box.size[2])
+        t.seen_m3 = float(np.prod(det.box.size))
         self._depth_bounded(t, det)  # a first view that saw the top sets the depth
         rep.created.append(obj.id)
 

@@ -166,8 +166,10 @@ def run(
     approach_contact_m: float | None = None,
     caught_holds_foot: bool = True,
     approach_force_n: float = 0.0,
+    touching_pushes: int | None = None,
 ) -> None:
-    """Plays the control task: walks via the robot, reports contact and stance feedback."""
+    """Plays the control task: walks via the robot, reports contact and stance feedback
+    (``touching_pushes``: the foot touches the object in a task's first pushes only)."""
     robot = ROBOTS[ex]
     t = 0.0
     walk_id = 0
@@ -186,6 +188,8 @@ def run(
         if foot is not None and not foot_moves and ex.phase is Phase.PUSH:
             foot = tracker.prim.contact_at(foot_stops_at_m) if tracker.prim else foot
         pressing = contact and ex.phase is Phase.PUSH
+        if touching_pushes is not None and ex.records and ex.records[-1].pushes > touching_pushes:
+            pressing = False
         if approach_contact_m is not None and ex.phase is Phase.APPROACH and ex.segment is not None:
             # something touches the leg once this much of the approach path is left
             pressing = ex.segment.approach.remaining_m(t - ex.phase_started_s) < approach_contact_m
@@ -499,6 +503,19 @@ def test_a_push_short_of_the_primitives_end_is_topped_up(end: PrimitiveEnd) -> N
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.CLEARED and rec.pushes == 2
     assert any("top-up push" in t.reason for t in ex.transitions)
+
+
+def test_a_push_that_never_touched_is_not_topped_up() -> None:
+    """A top-up in which the foot never touched the object (the model puts the object's face past
+    where the object stands) is the last: another would not touch it either, the task ends
+    cleared as it stands."""
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [0.92, 1.0, 1.0])
+    ex, _ = make(w, tr, Planner(), plan=f"{oid}:left")
+    run(ex, tr, max_ticks=8000, touching_pushes=1)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.CLEARED and rec.pushes == 2 and "4.7 cm short" in rec.reason
+    assert sum("top-up push" in t.reason for t in ex.transitions) == 1
 
 
 class FirstPushOnly(Planner):
