@@ -246,7 +246,6 @@ perception:  # Stair detection, clutter segmentation and movable-primitive param
   depth_noise_coeff: 0.0055  # σ ≈ coeff·d² (ZED 2i at 640 px)
   wall_min_height_m: 0.15  # a wall rises this much above the tread next to it
   edge_consensus_m: 0.02  # per-step edges farther than this from the median are outliers
-  edge_occlusion_m: 0.05  # an edge measured this far inside the fused staircase's is hidden, not narrower
   camera_hfov_deg: 93.0  # for "edge in view" checks
   # clutter
   # drop stereo veil points (depth-edge pixels smeared along their rays behind a silhouette, which widen boxes
@@ -284,9 +283,9 @@ executor:
   # a task whose push has no foot path turns to the other primitive when it is at least this long
   min_switch_primitive_m: 0.05
   partial_push_thresh_m: 0.05  # THRESH of Algorithm 1
-  # a push that ends more than this short of its primitive's end (within THRESH) is topped up (one of the
-  # retries; with no foot path for it the task ends cleared as it stands): THRESH short plus the tracking
-  # error, the object often misses the success tolerance at the wall or the edge
+  # a push that ends more than this short of a primitive stopped by a wall (or another object) is topped up
+  # (one of the retries): that end already keeps the primitive's clearance, and THRESH short of it the object
+  # is out of the success tolerance at the wall
   top_up_short_m: 0.02
   # contact while more than this of the approach path is left (m; the foot path ends at the push's contact
   # point, its last few cm the engage): a leg link caught on a tread nose or an object before the foot reached

@@ -34,9 +34,6 @@ class PerceptionConfig(BaseModel):
     depth_noise_coeff: Annotated[float, Field(ge=0)] = 0.0055  # σ ≈ coeff·d² (ZED 2i at 640 px)
     wall_min_height_m: Pos = 0.15  # a wall rises this much above the tread next to it
     edge_consensus_m: Pos = 0.02  # per-step edges farther than this from the median are outliers
-    #: an open side's edge measured this far inside the fused staircase's is hidden (an object at
-    #: the edge, the robot's own legs, a view from beside the stairs), not a narrower staircase (m)
-    edge_occlusion_m: Pos = 0.05
     camera_hfov_deg: Annotated[float, Field(gt=10, lt=170)] = 93.0  # for "edge in view" checks
     # clutter
     #: drop stereo veil points (depth-edge pixels smeared along their rays behind a silhouette,

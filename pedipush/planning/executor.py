@@ -34,7 +34,7 @@ from pedipush.planning.settings_executor import ExecutorSettings
 from pedipush.planning.task_plan import PushTask, TaskPlan, climb_corridor
 from pedipush.world.geometry import SE2, FloatArray, OrientedBox
 from pedipush.world.model import WorldModel
-from pedipush.world.objects import Movability, MovablePrimitive, ObjectStatus, PushDirection
+from pedipush.world.objects import Movability, MovablePrimitive, ObjectStatus, PrimitiveEnd, PushDirection
 
 log = logging.getLogger(__name__)
 
@@ -91,9 +91,6 @@ class TaskPlanExecutor:
         self._planned: PushTask | None = None  # the current task as the plan gave it (before a switch)
         self._deferred: set[int] = set()  # objects whose task already waited once for the others
         self._carried: tuple[Carried, ...] = ()  # chain push: the neighbours the push moves along
-        # set while planning a push the task could do without (a top-up or an extension within
-        # THRESH of the primitive's end): what the task ends with when no foot path allows it
-        self._settle: str | None = None
         self._carrying: tuple[Carried, ...] = ()  # those in the tracker's push now
         self._approach_tilt = (0.0, 0.0, 0.0)  # (time, tilt, tilt at the approach's start), deg
         self._caught_ticks = 0  # consecutive ticks the leg was caught on the approach
@@ -308,15 +305,10 @@ class TaskPlanExecutor:
             )
         except PlanningError as e:
             why = str(e)
-            if self._settle is not None:
-                settle, self._settle = self._settle, None
-                self._finish_task(TaskOutcome.CLEARED, f"{settle}; no foot path for more ({why})")
-                return
             turn = f"no foot path for the push {self._rec.task.direction.value} ({why})"
             if not (self._switch_direction(turn) or self._chain(why) or self._defer(why)):
                 self._fail_task_safely(f"no foot path: {e}")
             return
-        self._settle = None
         pose = self._seg.body_pose
         route = approach_route(self.world.staircase(), self.feedback.body_pose, pose, self.settings.approach_line_m)
         self._walk_route(route, self.settings.walk_timeout_s)
@@ -668,7 +660,6 @@ class TaskPlanExecutor:
             # the newest view has more room in this direction than the view the task started
             # from (a tread end hidden behind the object then, a wall seen since): push on
             self._rec.extensions += 1
-            self._settle = f"at the primitive's end ({remaining * 100:.1f} cm short)"
             self._prim = fresh
             self._go(
                 Phase.PLAN_SEGMENT,
@@ -678,14 +669,13 @@ class TaskPlanExecutor:
         elif (
             remaining <= thresh
             and remaining > self.settings.top_up_short_m
+            and self._prim.end_reason is PrimitiveEnd.COLLISION
             and self._rec.retries < self.settings.max_retries
-            and self._push.peak_force_n > 0.0  # a push that never touched it: the next would not either
         ):
             self._rec.retries += 1
-            self._settle = f"at the primitive's end ({remaining * 100:.1f} cm short)"
             self._go(
                 Phase.PLAN_SEGMENT,
-                f"{remaining * 100:.1f} cm short of the primitive's end ({self._prim.end_reason.value}): "
+                f"{remaining * 100:.1f} cm short of a primitive stopped by a wall or an object: "
                 f"top-up push (retry {self._rec.retries})",
             )
         elif remaining <= thresh:
@@ -768,7 +758,7 @@ PHASES: Mapping[Phase, PhaseRow] = {
     Phase.REOBSERVE: PhaseRow(TaskPlanExecutor._on_reobserve, {
         Phase.OBSERVE: "re-observation walk finished", **ABORT}),
     Phase.EVALUATE: PhaseRow(TaskPlanExecutor._on_evaluate, {
-        Phase.PLAN_SEGMENT: "next segment, a retry after a partial push, a top-up short of the primitive's end, or an "
+        Phase.PLAN_SEGMENT: "next segment, a retry after a partial push, a top-up short of a wall, or an "
                             "extension past the primitive's end",
         Phase.NEXT_TASK: f"{TASK_ENDS} (at the primitive's end, static, or out of retries)", **ABORT}),
     Phase.CLIMB: PhaseRow(TaskPlanExecutor._on_climb, {

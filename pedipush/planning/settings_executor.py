@@ -19,10 +19,9 @@ class ExecutorSettings(BaseModel):
     #: a task whose push has no foot path turns to the other primitive when it is at least this long
     min_switch_primitive_m: Pos = 0.05
     partial_push_thresh_m: Pos = 0.05  # THRESH of Algorithm 1
-    # a push that ends more than this short of its primitive's end (within THRESH) is topped up
-    # (one of the retries; when no foot path allows it the task ends cleared as it stands): THRESH
-    # short plus the tracking error, the object often misses the success tolerance at the wall or
-    # the edge, and a tight climb corridor its width
+    # a push that ends more than this short of a primitive stopped by a wall (or another object) is
+    # topped up (one of the retries): that end already keeps the primitive's clearance, and THRESH
+    # short of it the object is out of the success tolerance at the wall
     top_up_short_m: Pos = 0.02
     # contact while more than this of the approach path is left (m; the foot path ends at the push's
     # contact point, its last few cm the engage): a leg link caught on a tread nose or an object

@@ -73,15 +73,12 @@ def _locked(fn: F) -> F:
     return cast(F, wrapper)
 
 
-#: a detection whose box holds less than this share of the tracked box's volume is a partial view
-#: (a face strip, or a low piece: the lower half of a box whose top the leg or the body hides)
-FRAGMENT_VOLUME = 0.5
+#: a detection whose footprint is below this share of the tracked box's is a partial view
+FRAGMENT_AREA = 0.5
 
 
-def _fragment(det: OrientedBox, tracked: OrientedBox, seen_m3: float = 0.0) -> bool:
-    """``det`` holds less than FRAGMENT_VOLUME of ``tracked`` (or of ``seen_m3``, the largest view
-    of the object so far, when that is larger: a model worn down by slivers is no reference)."""
-    return float(np.prod(det.size)) < FRAGMENT_VOLUME * max(float(np.prod(tracked.size)), seen_m3)
+def _fragment(det: OrientedBox, tracked: OrientedBox) -> bool:
+    return float(det.size[0] * det.size[1]) < FRAGMENT_AREA * float(tracked.size[0] * tracked.size[1])
 
 
 #: a detection holding at least this share of the footprints of two or more tracked objects is
@@ -131,7 +128,6 @@ class _Track:
     reobserve: ReobservationRequest | None = None
     height_m: float | None = None  # tallest view before any push (what confident views showed)
     depth_m: float | None = None  # deepest view (stair x) that saw the top face, not a completed guess
-    seen_m3: float = 0.0  # largest box volume of a view ICP placed on the model (or the first view)
     pushed: bool = False
 
 
@@ -379,14 +375,11 @@ class Tracker:
                 merge.cloud, self._stairs(), self.world.ground_z, yaw=det.box.yaw, extent_pct=MERGED_EXTENT_PCT
             )
             box = union_box(merged, det.box)
-            t.seen_m3 = max(t.seen_m3, float(np.prod(det.box.size)))
         else:
             rep.rejected.append(obj.id)
-            if _fragment(det.box, target, t.seen_m3):
-                # a sliver ICP cannot place (at the image border, half hidden by a leg or the
-                # body, the object split by DBSCAN) says the object is there but not where its
-                # faces are: the model (after a push, its prediction) stays as it was, awaiting a
-                # fuller view; taken as the model, a sliver would replace the object's box
+            if t.pending is None and _fragment(det.box, obj.box):
+                # a sliver ICP cannot place (at the image border, half hidden by a leg) says the
+                # object is there but not where its faces are: the model stays as it was
                 log.debug(
                     "object %d: partial view %s of %s kept out of its model",
                     obj.id,
@@ -504,20 +497,10 @@ class Tracker:
 
     def _new_object(self, det: Detection, stamp_s: float, rep: _Report) -> None:
         for oid, t in self._tracks.items():
-            if oid not in self.world:
-                continue
-            if t.push is not None:
+            if t.push is not None and oid in self.world:
                 pred = t.push.box()
                 if pred.contains(det.box.center[None, :], margin_m=PUSHED_OBJECT_MARGIN_M)[0]:
                     log.debug("cluster next to object %d under push ignored", oid)
-                    return
-            elif t.pending is not None:
-                # after a push, until a view confirms the object: a piece beside or inside its
-                # predicted box is part of it (the object lies off its prediction by a few cm)
-                pred = t.pending.box()
-                beside = pred.contains(det.box.center[None, :], margin_m=PUSHED_OBJECT_MARGIN_M)[0]
-                if beside and _fragment(det.box, pred):
-                    log.debug("cluster beside object %d awaiting confirmation taken for a piece of it", oid)
                     return
         for obj in self.world.objects():
             # a piece of an object its detection left out (DBSCAN split a face off at a gap in
@@ -545,7 +528,6 @@ class Tracker:
             obj = self.world.set_primitives(obj.id, det.primitives)
         t = self._track(obj)
         t.height_m = float(det.box.size[2])
-        t.seen_m3 = float(np.prod(det.box.size))
         self._depth_bounded(t, det)  # a first view that saw the top sets the depth
         rep.created.append(obj.id)
 

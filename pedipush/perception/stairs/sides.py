@@ -86,15 +86,6 @@ def _wall(
     return median1d(v[m])
 
 
-def _inside_prior(prior: StairMeasurement, side: int, edge_xy: list[FloatArray]) -> float:
-    """How far (m, median) the edge points ``edge_xy`` (odom) lie inside the prior staircase's
-    edge on ``side`` (+1 left, -1 right); negative when they lie beyond it."""
-    ox, oy = float(prior.origin[0]), float(prior.origin[1])
-    sp, cp = math.sin(prior.yaw), math.cos(prior.yaw)
-    lateral = [-(p[0] - ox) * sp + (p[1] - oy) * cp for p in edge_xy]
-    return float(prior.width_m / 2 - side * np.median(lateral))
-
-
 def _extent(vv: FloatArray, bin_m: float = 0.02) -> tuple[float, float]:
     """Lateral ends of one step's points: the outermost 2 cm bins holding half of the median
     occupied bin's count, extended by the next bin's fill (a percentile of the points follows
@@ -200,17 +191,14 @@ def measure_sides(
     u_lo, u_hi = u0, u0 + steps_seen * run_fit + 1.0
     sides: dict[int, SideObservation] = {}
     edges: dict[int, dict[int, float]] = {+1: {}, -1: {}}
-    known_width = prior is not None and not math.isnan(prior.width_m)
     for side in (+1, -1):
         seen_edges = {}
-        seen_xy = []
         for i, (h, lo, hi, _, _) in raw.items():
             ev = hi if side > 0 else lo
             xm = (i - 0.5) * run_fit
             p = np.array([(u0 + xm) * c - ev * s, (u0 + xm) * s + ev * c, h])
             if in_camera_view(p, sensor_pose, cfg.camera_hfov_deg, bottom_slope):
                 seen_edges[i] = ev
-                seen_xy.append(p)
         in_view = bool(seen_edges)
         ref = (
             float(np.median(list(seen_edges.values())))
@@ -221,15 +209,6 @@ def measure_sides(
         if wall_v is not None:
             in_view = True
             seen_edges = {i: wall_v for i in raw}
-        elif in_view and known_width:
-            assert prior is not None
-            inside = _inside_prior(prior, side, seen_xy)
-            if inside > cfg.edge_occlusion_m:
-                # the treads' points end short of where the staircase's edge was seen: something
-                # hides the edge in this view (a tread's end never retreats), so this frame says
-                # nothing about that side: its width, edge and wall (a miss would vote it away)
-                log.debug("side %+d: edge %.3f m inside the estimate's: hidden in this view", side, inside)
-                in_view, seen_edges = False, {}
         if len(seen_edges) >= 2:
             # a straight staircase has one edge line: per-step outliers (an object at the edge,
             # occlusion, noise) are replaced by the consensus

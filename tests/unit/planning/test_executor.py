@@ -166,10 +166,8 @@ def run(
     approach_contact_m: float | None = None,
     caught_holds_foot: bool = True,
     approach_force_n: float = 0.0,
-    touching_pushes: int | None = None,
 ) -> None:
-    """Plays the control task: walks via the robot, reports contact and stance feedback
-    (``touching_pushes``: the foot touches the object in a task's first pushes only)."""
+    """Plays the control task: walks via the robot, reports contact and stance feedback."""
     robot = ROBOTS[ex]
     t = 0.0
     walk_id = 0
@@ -188,8 +186,6 @@ def run(
         if foot is not None and not foot_moves and ex.phase is Phase.PUSH:
             foot = tracker.prim.contact_at(foot_stops_at_m) if tracker.prim else foot
         pressing = contact and ex.phase is Phase.PUSH
-        if touching_pushes is not None and ex.records and ex.records[-1].pushes > touching_pushes:
-            pressing = False
         if approach_contact_m is not None and ex.phase is Phase.APPROACH and ex.segment is not None:
             # something touches the leg once this much of the approach path is left
             pressing = ex.segment.approach.remaining_m(t - ex.phase_started_s) < approach_contact_m
@@ -489,11 +485,11 @@ def test_a_push_face_pressed_against_a_neighbour_becomes_a_chain_push() -> None:
     assert ahead.min() == pytest.approx(0.25 - 0.05) and ahead.max() > 0.25
 
 
-@pytest.mark.parametrize("end", [PrimitiveEnd.COLLISION, PrimitiveEnd.EDGE])
-def test_a_push_short_of_the_primitives_end_is_topped_up(end: PrimitiveEnd) -> None:
-    """A push that ends 4.7 cm short of its primitive's end (within THRESH) leaves the object
-    short of the wall or the edge by that plus the tracking error: one more push (a retry)
-    closes the gap."""
+@pytest.mark.parametrize(("end", "pushes"), [(PrimitiveEnd.COLLISION, 2), (PrimitiveEnd.EDGE, 1)])
+def test_a_push_short_of_a_wall_is_topped_up(end: PrimitiveEnd, pushes: int) -> None:
+    """5 cm short of a primitive stopped by a wall (which already keeps its clearance) the object is
+    out of the success tolerance: one more push (a retry) closes the gap. At an open edge 5 cm
+    short is within it: the task ends."""
     w, oid = world_with_box(0.05)
     prims = tuple(replace(p, end_reason=end) for p in w.get(oid).primitives)
     w.set_primitives(oid, prims)
@@ -501,53 +497,8 @@ def test_a_push_short_of_the_primitives_end_is_topped_up(end: PrimitiveEnd) -> N
     ex, _ = make(w, tr, Planner(), plan=f"{oid}:left")
     run(ex, tr, max_ticks=8000)
     rec = ex.records[0]
-    assert rec.outcome is TaskOutcome.CLEARED and rec.pushes == 2
-    assert any("top-up push" in t.reason for t in ex.transitions)
-
-
-def test_a_push_that_never_touched_is_not_topped_up() -> None:
-    """A top-up in which the foot never touched the object (the model puts the object's face past
-    where the object stands) is the last: another would not touch it either, the task ends
-    cleared as it stands."""
-    w, oid = world_with_box(0.05)
-    tr = ScriptedTracker(w, [0.92, 1.0, 1.0])
-    ex, _ = make(w, tr, Planner(), plan=f"{oid}:left")
-    run(ex, tr, max_ticks=8000, touching_pushes=1)
-    rec = ex.records[0]
-    assert rec.outcome is TaskOutcome.CLEARED and rec.pushes == 2 and "4.7 cm short" in rec.reason
-    assert sum("top-up push" in t.reason for t in ex.transitions) == 1
-
-
-class FirstPushOnly(Planner):
-    """A foot path for the task's first push only (the top-up's stance is blocked)."""
-
-    def plan_segment(
-        self,
-        world: WorldModel,
-        object_id: int,
-        primitive: MovablePrimitive,
-        pushed_m: float,
-        target_m: float,
-        carried: tuple[int, ...] = (),
-    ) -> SegmentPlan:
-        if self.calls:
-            self.calls += 1
-            raise PlanningError("no stance reaches the push")
-        return super().plan_segment(world, object_id, primitive, pushed_m, target_m, carried)
-
-
-def test_a_top_up_without_a_foot_path_leaves_the_task_cleared() -> None:
-    """The top-up is a push the task could do without: when no foot path allows it, the task ends
-    cleared at the primitive's end (as it would have without the top-up), not failed."""
-    w, oid = world_with_box(0.05)
-    tr = ScriptedTracker(w, [0.92, 1.0])
-    planner = FirstPushOnly()
-    ex, _ = make(w, tr, planner, plan=f"{oid}:left")
-    run(ex, tr, max_ticks=8000)
-    rec = ex.records[0]
-    assert planner.calls == 2 and rec.pushes == 1
-    assert rec.outcome is TaskOutcome.CLEARED
-    assert "cm short" in rec.reason and "no foot path for more" in rec.reason
+    assert rec.outcome is TaskOutcome.CLEARED and rec.pushes == pushes
+    assert any("top-up push" in t.reason for t in ex.transitions) is (pushes == 2)
 
 
 def test_a_tripod_tipping_during_the_approach_ends_the_task_with_the_leg_back() -> None:

@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
-import pytest
 from tracking_scenes import CAMERA, STAIRS, box_at, detect, foot_at, primitive, sensor_pose, surface_cloud, world
 
 from pedipush.perception.boxes import stair_aligned_box
@@ -204,54 +202,3 @@ def test_a_completed_depth_gives_way_to_the_depth_a_view_of_the_top_showed() -> 
         tr.update([_view(true, low, k)], 0.1 * k, low)
     (obj,) = w.objects()
     assert obj.box.size[0] > 0.25  # nothing measured its depth: the guess stands
-
-
-def test_pieces_of_a_pushed_object_neither_replace_it_nor_become_objects() -> None:
-    """After a push, before a full view confirms it: the object's cloud split in two (a low piece
-    ICP cannot place, the leg or the body hiding its top, and a strip beside its predicted box).
-    The low piece leaves the prediction as it is, the strip is part of the object: no phantom,
-    the model never becomes the piece."""
-    pose = sensor_pose()
-    tr, oid = _tracked(pose)
-    _push(tr, oid, 0.30, 0.20, PrimitiveEnd.EDGE)
-    pred = tr.world.get(oid).predicted_box
-    assert pred is not None
-    n_updates = tr.visual_update_count(oid)
-    rng = np.random.default_rng(5)
-    low = pred.center + np.array([0.0, 0.0, -0.05]) + rng.normal(0.0, 0.025, (200, 3)) * np.array([1.0, 1.0, 0.4])
-    beside = pred.center + np.array([0.0, 0.14, 0.0]) + rng.uniform(-0.02, 0.02, (60, 3))
-    dets = [Detection(stair_aligned_box(p, STAIRS)[0], p) for p in (low, beside)]
-    rep = tr.update(dets, 2.0, pose)
-    after = tr.world.get(oid)
-    assert not rep.created and len(tr.world.objects()) == 1
-    assert (oid, "partial") in rep.matched and oid in rep.icp_rejected
-    assert after.predicted_box is not None and np.allclose(after.predicted_box.center, pred.center)
-    assert tr.visual_update_count(oid) == n_updates  # still awaiting a view that confirms it
-    # a full view then confirms it where it is
-    rep = tr.update([detect(pred, pose, seed=9)], 2.1, pose)
-    assert (oid, "iou") in rep.matched and tr.visual_update_count(oid) == n_updates + 1
-
-
-def test_slivers_one_after_another_do_not_wear_the_model_down(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A leg sweeping across an object leaves ever thinner slivers that ICP cannot place, each
-    above half of the model the previous one left: the largest view seen is the reference, so
-    the model shrinks at most once, not down to a strip."""
-    from pedipush.tracking import tracker as tracker_mod
-
-    pose = sensor_pose()
-    tr, oid = _tracked(pose)
-    full = tr.world.get(oid).box
-    real_merge = tracker_mod.merge_cloud
-
-    def rejected(model, new_points, seed, cfg):  # type: ignore[no-untyped-def]
-        return replace(real_merge(model, new_points, seed, cfg), accepted=False)
-
-    monkeypatch.setattr(tracker_mod, "merge_cloud", rejected)
-    widths = []
-    for k, w in enumerate((0.13, 0.08, 0.05)):  # each above half the previous one's volume
-        size = full.size * np.array([1.0, w / full.size[1], 1.0])
-        strip = OrientedBox(full.center + np.array([0.0, (full.size[1] - w) / 2, 0.0]), size, full.yaw)
-        tr.update([detect(strip, pose, seed=20 + k)], 1.0 + 0.1 * k, pose)
-        widths.append(float(tr.world.get(oid).box.size[1]))
-    assert widths[0] < 0.15  # the first (65 % of the volume) is taken as the object's view
-    assert widths[1] == pytest.approx(widths[0]) and widths[2] == pytest.approx(widths[0])
