@@ -117,8 +117,9 @@ def _quat_yaw_pitch(yaw: float, pitch: float) -> FloatArray:
 IK_REACH_TOL_M = 0.01
 
 
-def level_foot_spot(height: Callable[[float, float, bool], float], x: float, y: float, ux: float,
-                    uy: float) -> FloatArray:  # fmt: skip
+def level_foot_spot(
+    height: Callable[[float, float, bool], float], x: float, y: float, ux: float, uy: float
+) -> FloatArray:
     """Foot sphere centre near (x, y): the first of :data:`SHIFTS_M` along (ux, uy) whose terrain
     is flat (within :data:`FLAT_TOL_M`) for :data:`EDGE_MARGIN_M` either way, else (x, y).
 

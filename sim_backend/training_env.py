@@ -247,13 +247,19 @@ class PedipulationTrainingEnv:
         def height(px: float, py: float, spot: bool) -> float:
             return float(terrain.heights(np.array([[px, py]]))[0])
 
-        feet = np.array([
-            level_foot_spot(height, x + c * p[0] - s * p[1], s * p[0] + c * p[1], c, s) for p in self._nominal_feet
-        ])  # fmt: skip
+        feet = np.array(
+            [level_foot_spot(height, x + c * p[0] - s * p[1], s * p[0] + c * p[1], c, s) for p in self._nominal_feet]
+        )
         centre, quat, joints, err = stance_on_feet(
-            self._kin, (x, 0.0), yaw, feet, self._nominal_feet, STANDING_JOINTS, DESCRIPTION.joint_lower,
+            self._kin,
+            (x, 0.0),
+            yaw,
+            feet,
+            self._nominal_feet,
+            STANDING_JOINTS,
+            DESCRIPTION.joint_lower,
             DESCRIPTION.joint_upper,
-        )  # fmt: skip
+        )
         if float(err.max()) > IK_REACH_TOL_M:
             log.debug("no stance on the stairs at x %.2f (IK error %.3f m)", x, float(err.max()))
             return None
