@@ -10,6 +10,7 @@ shipped scenes (configs/scenes/) lie inside them.
 from __future__ import annotations
 
 import inspect
+import itertools
 import logging
 import math
 from collections.abc import Sequence
@@ -21,6 +22,7 @@ import numpy as np
 import yaml
 
 from pedipush.config import ConfigError, validate_model
+from pedipush.perception.settings import PerceptionConfig
 from pedipush.planning.task_plan import climb_corridor
 from pedipush.scene import (
     ObjectKind,
@@ -47,6 +49,8 @@ ROBOT_START_X_M = 0.3
 SIDE_CLEARANCE_M = 0.08
 #: smallest gap between two objects' footprints on the same tread
 OBJECT_CLEARANCE_M = 0.03
+#: objects pushed the same way on one tread end this far apart (the primitives' safety margin)
+PRIMITIVE_CLEARANCE_M = PerceptionConfig().primitive_clearance_m
 #: a scene whose widest corridor past the immovable objects is within this of the robot's
 #: corridor width is ambiguous (climbing depends on centimetres) and is drawn again
 CORRIDOR_AMBIGUITY_M = 0.05
@@ -146,9 +150,49 @@ def widest_gap_m(stairs: StaircaseSpec, objects: Sequence[ObjectSpec]) -> float:
     return max(best, half - edge)
 
 
+def achievable_gap_m(stairs: StaircaseSpec, objects: Sequence[ObjectSpec]) -> float:
+    """Widest lateral band of the treads that clearing can leave free: each movable object left
+    where it is or pushed to the end of a primitive (against the wall, or at the open edge:
+    primitives keep objects on the treads), objects on one tread pushed the same way side by side
+    with the primitives' clearance between them; rocks stay where they are (an object is not
+    stopped by a rock on its way: rare, and only ever in the robot's favour here)."""
+    half = stairs.width_m / 2
+    spans = [(float(fp[:, 1].min()), float(fp[:, 1].max())) for fp in map(object_footprint, objects)]
+    rocks = [sp for o, sp in zip(objects, spans, strict=True) if o.kind is ObjectKind.ROCK]
+    movable = [(o.step, sp) for o, sp in zip(objects, spans, strict=True) if o.kind is not ObjectKind.ROCK]
+    best = 0.0
+    for choice in itertools.product((0, 1, -1), repeat=len(movable)):  # stay, to +y (left), to −y
+        # on one tread an object cannot pass another: from −y to +y, those pushed to −y, then
+        # those that stay, then those pushed to +y
+        order = sorted(zip(movable, choice, strict=True), key=lambda m: (m[0][0], m[0][1][0]))
+        if any(a[0][0] == b[0][0] and a[1] > b[1] for a, b in itertools.pairwise(order)):
+            continue
+        lo, hi = -half, half
+        stacked: dict[tuple[int, int], float] = {}
+        placed = list(rocks)
+        for (step, sp), side in zip(movable, choice, strict=True):
+            if side == 0:
+                placed.append(sp)
+            else:
+                prev = stacked.get((step, side))
+                stacked[(step, side)] = sp[1] - sp[0] + (0.0 if prev is None else prev + PRIMITIVE_CLEARANCE_M)
+        for (_, side), width in stacked.items():
+            if side > 0:
+                hi = min(hi, half - width)
+            else:
+                lo = max(lo, -half + width)
+        edge, gap = lo, 0.0
+        for a, b in sorted(placed):
+            gap = max(gap, min(a, hi) - edge)
+            edge = max(edge, b)
+        best = max(best, gap, hi - edge)
+    return best
+
+
 def expect_climb(stairs: StaircaseSpec, objects: Sequence[ObjectSpec]) -> bool:
-    """True unless the immovable objects leave no corridor wide enough for the robot."""
-    return widest_gap_m(stairs, objects) >= corridor_width_m()
+    """True unless no way of clearing (:func:`achievable_gap_m`) leaves a corridor wide enough
+    for the robot: immovable objects in the way, or movable ones too wide for the staircase."""
+    return achievable_gap_m(stairs, objects) >= corridor_width_m()
 
 
 def _u(rng: np.random.Generator, r: Range) -> float:
@@ -257,7 +301,7 @@ def _draw_scene(rng: np.random.Generator, dist: Distribution, name: str, seed: i
         "objects": raws,
         "robot": {"start": [ROBOT_START_X_M, 0.0, robot_yaw]},
         "randomize": dist.randomize,
-        "expect_climb": gap >= corridor_width_m(),
+        "expect_climb": expect_climb(stairs, placed),
     }
     return validate_model(Scene, data, name)
 

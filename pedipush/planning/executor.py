@@ -94,6 +94,7 @@ class TaskPlanExecutor:
         self._carrying: tuple[Carried, ...] = ()  # those in the tracker's push now
         self._approach_tilt = (0.0, 0.0, 0.0)  # (time, tilt, tilt at the approach's start), deg
         self._caught_ticks = 0  # consecutive ticks the leg was caught on the approach
+        self._raise_after_stand = False  # a leg caught on the approach: re-plan the push higher
         self._rec: TaskRecord | None = None
         self._prim: MovablePrimitive | None = None
         self._seg: SegmentPlan | None = None
@@ -301,7 +302,13 @@ class TaskPlanExecutor:
         pushed = max(0.0, self._progress_m())
         try:
             self._seg = self.planner.plan_segment(
-                self.world, self._rec.task.object_id, self._prim, pushed, self._prim.length_m, self._rec.carried
+                self.world,
+                self._rec.task.object_id,
+                self._prim,
+                pushed,
+                self._prim.length_m,
+                self._rec.carried,
+                push_raise_m=self._push_raise_m(),
             )
         except PlanningError as e:
             why = str(e)
@@ -317,6 +324,11 @@ class TaskPlanExecutor:
             f"leg {self._seg.leg}, segment {self._seg.push_from_m:.2f}→"
             f"{self._seg.push_to_m:.2f} m, stance ({pose.x:.2f}, {pose.y:.2f}, {pose.yaw:.2f})",
         )
+
+    def _push_raise_m(self) -> float:
+        """How much higher than planned the task's pushes go (after a leg caught on the approach)."""
+        assert self._rec is not None
+        return self._rec.raises * self.settings.caught_raise_m
 
     def _switch_direction(self, why: str) -> bool:
         """Before its first push, a task whose push no stance reaches (a static object takes the
@@ -396,11 +408,12 @@ class TaskPlanExecutor:
         elif self._elapsed > self.settings.tripod_timeout_s:
             self._fail_task_safely("could not establish a tripod stance")
 
-    def _approach_tipping(self) -> str:
-        """Why the approach must stop, or "" when it need not: contact well before the foot path's
-        end that presses or holds the foot back (a leg link caught on a tread nose or an object:
-        pressing on, it pushes the body over), or the tripod tipping (a tilt change of
-        ``push_tilt_margin_deg`` since the approach began, or a tilt rate of ``push_tilt_rate_deg_s``)."""
+    def _approach_tipping(self) -> tuple[str, bool]:
+        """Why the approach must stop, or "" when it need not, and whether a leg link is caught:
+        contact well before the foot path's end that presses or holds the foot back (a leg link
+        caught on a tread nose or an object: pressing on, it pushes the body over), or the tripod
+        tipping (a tilt change of ``push_tilt_margin_deg`` since the approach began, or a tilt
+        rate of ``push_tilt_rate_deg_s``)."""
         fb, s = self.feedback, self.settings
         assert self._seg is not None
         # caught: contact that presses (at once) or holds the foot back from its path (two ticks);
@@ -418,7 +431,7 @@ class TaskPlanExecutor:
                 return (
                     f"the leg touched something {left * 100:.0f} cm before the push's contact point "
                     f"({force:.0f} N estimated at the foot, the foot {lag * 100:.0f} cm behind its path)"
-                )
+                ), True
         else:
             self._caught_ticks = 0
         t_prev, tilt_prev, tilt0 = self._approach_tilt
@@ -427,14 +440,25 @@ class TaskPlanExecutor:
         rate = abs(tilt - tilt_prev) / dt if dt > 0 else 0.0
         self._approach_tilt = (self._now, tilt, tilt0)
         if tilt - tilt0 > s.push_tilt_margin_deg:
-            return f"the body tilted {tilt - tilt0:.1f}° during the approach"
+            return f"the body tilted {tilt - tilt0:.1f}° during the approach", False
         if rate > s.push_tilt_rate_deg_s:
-            return f"the body tilted at {rate:.0f}°/s during the approach"
-        return ""
+            return f"the body tilted at {rate:.0f}°/s during the approach", False
+        return "", False
 
     def _on_approach(self) -> None:
         assert self._seg is not None and self._rec is not None
-        why = self._approach_tipping()
+        why, caught = self._approach_tipping()
+        if why and caught and self._rec.raises < self.settings.caught_max_raises:
+            # a link caught before the foot got there (the shin on the nose of the object's tread,
+            # seen in the sim; the planner's stance model puts the knee higher than it stands):
+            # the leg goes back and the next approach carries the foot higher, over the nose
+            self._rec.raises += 1
+            self._raise_after_stand = True
+            self._go(
+                Phase.RETREAT,
+                f"{why}: the leg goes back; the next approach pushes {self._push_raise_m() * 100:.0f} cm higher",
+            )
+            return
         if why:
             # the foot path is what tips it: the task ends, with the foot taken back first
             self._rec.outcome, self._rec.reason = TaskOutcome.NOT_CLEARED, f"approach aborted: {why}"
@@ -454,7 +478,7 @@ class TaskPlanExecutor:
             )
             for c in self._carrying:
                 self.tracker.begin_push(c.object_id, c.primitive)
-            self._push.reset(self.feedback.tilt_deg)
+            self._push.reset(self.feedback.tilt_deg, self._prim.direction_vec)
             self._go(Phase.PUSH, f"at the primitive start; push attempt {self._rec.pushes}")
 
     def _on_push(self) -> None:
@@ -502,7 +526,7 @@ class TaskPlanExecutor:
                 self._go(Phase.RETREAT, "stall: object marked static, aborting the push")
                 return
         else:
-            self._push.lose_contact()
+            self._push.lose_contact(fb.foot_position)
         if self._elapsed < push.duration_s:
             return
         reached = fb.foot_position is None or (
@@ -591,6 +615,12 @@ class TaskPlanExecutor:
                 self.world.update_object(oid, "static_box", box=self._box_at_push, predicted_box=None)
             self._rec.outcome = None
             self._finish_task(outcome, reason)
+            return
+        if self._raise_after_stand:
+            self._raise_after_stand = False
+            self._go(
+                Phase.PLAN_SEGMENT, f"four-leg stance; the push re-planned {self._push_raise_m() * 100:.0f} cm higher"
+            )
             return
         self._reobserved = False
         self._observe_after_s = self._now
@@ -742,7 +772,7 @@ PHASES: Mapping[Phase, PhaseRow] = {
     Phase.APPROACH: PhaseRow(TaskPlanExecutor._on_approach, {
         Phase.PUSH: "foot at the primitive's start; the tracker's push begins",
         Phase.RETREAT: "contact before the push's start, or the body tilts (a leg link caught): the task "
-                       "ends", **ABORT}),
+                       "ends, or (a link caught) the push is re-planned higher", **ABORT}),
     Phase.PUSH: PhaseRow(TaskPlanExecutor._on_push, {
         Phase.RETREAT: "push path complete, held without progress, or stalled (moved: blocked; "
                        "not moved: marked static)", **ABORT}),
@@ -750,6 +780,7 @@ PHASES: Mapping[Phase, PhaseRow] = {
         Phase.STAND_DOWN: "foot back at the safe stance; the tracker's push ends", **ABORT}),
     Phase.STAND_DOWN: PhaseRow(TaskPlanExecutor._on_stand_down, {
         Phase.OBSERVE: "four-leg stance; waiting for the visual update",
+        Phase.PLAN_SEGMENT: "a leg link caught on the approach: the push re-planned higher",
         Phase.NEXT_TASK: f"{TASK_ENDS} (it failed or stalled)", **ABORT}),
     Phase.OBSERVE: PhaseRow(TaskPlanExecutor._on_observe, {
         Phase.EVALUATE: "visual update received, or none and the prediction stands",

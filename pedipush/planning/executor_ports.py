@@ -126,9 +126,12 @@ class SegmentPlanner(Protocol):
         pushed_m: float,
         target_m: float,
         carried: tuple[int, ...] = (),
+        push_raise_m: float = 0.0,
     ) -> SegmentPlan:
         """Plan the next push segment starting ``pushed_m`` along ``primitive`` toward ``target_m``;
-        the ``carried`` objects move with the pushed one (a chain push): no obstacle to the foot."""
+        the ``carried`` objects move with the pushed one (a chain push): no obstacle to the foot.
+        ``push_raise_m``: push this much above the configured push height (PlanningError when the
+        object is too low for it to be higher at all)."""
         ...
 
     def chain_push(self, world: WorldModel, object_id: int) -> ChainPush | None:

@@ -45,6 +45,7 @@ class TaskRecord:
     switched: bool = False  # the planned direction had no foot path; the other one was taken
     carried: tuple[int, ...] = ()  # a chain push: the neighbours pushed off the staircase with it
     extensions: int = 0  # pushes on past the primitive's end when a newer view had more room
+    raises: int = 0  # approaches re-planned higher after a leg link caught on the way
     prediction_errors_m: list[float] = field(default_factory=list)
 
 

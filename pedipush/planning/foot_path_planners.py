@@ -6,9 +6,12 @@ from pedipush.planning import executor_ports as ports
 from pedipush.planning.chain import chain_push
 from pedipush.planning.foot_path import PlannerBase, PlanningError, PlanningWorld
 from pedipush.planning.settings import PlanningConfig
-from pedipush.planning.stance import body_clear_of, choose_stance
+from pedipush.planning.stance import body_clear_of, choose_stance, push_height_z
 from pedipush.world import MovablePrimitive, WorldModel
 from pedipush.world.geometry import SE2
+
+#: a raised push must be at least this much higher than the planned one to be worth an approach (m)
+MIN_RAISE_M = 0.01
 
 
 def make_planner(cfg: PlanningConfig) -> PlannerBase:
@@ -33,6 +36,22 @@ class ExecutorSegmentPlanner:
     def __init__(self, cfg: PlanningConfig, planner: PlannerBase | None = None) -> None:
         self.cfg = cfg
         self.planner = planner or make_planner(cfg)
+        self._raised: dict[float, PlannerBase] = {}  # the planner per raised push height
+
+    def _raised_planner(self, primitive: MovablePrimitive, push_raise_m: float) -> tuple[PlanningConfig, PlannerBase]:
+        """The config and planner that push ``push_raise_m`` higher (the planner of the same kind)."""
+        if push_raise_m <= 0:
+            return self.cfg, self.planner
+        cfg = self.cfg.model_copy(update={"push_height_m": self.cfg.push_height_m + push_raise_m})
+        low, high = push_height_z(primitive, self.cfg), push_height_z(primitive, cfg)
+        if high - low < MIN_RAISE_M:
+            raise ports.PlanningError(
+                f"the push cannot go higher: {low - primitive.path[0].bottom_z:.2f} m above the tread is "
+                "already 0.6 of the object's height"
+            )
+        if push_raise_m not in self._raised:
+            self._raised[push_raise_m] = type(self.planner)(cfg)
+        return cfg, self._raised[push_raise_m]
 
     def plan_segment(
         self,
@@ -42,7 +61,9 @@ class ExecutorSegmentPlanner:
         pushed_m: float,
         target_m: float,
         carried: tuple[int, ...] = (),
+        push_raise_m: float = 0.0,
     ) -> ports.SegmentPlan:
+        cfg, planner = self._raised_planner(primitive, push_raise_m)
         pw = PlanningWorld.from_world_model(world)
         if carried:  # they move ahead of the pushed object: the foot never meets them where they are
             pw = PlanningWorld(pw.staircase, {i: b for i, b in pw.boxes.items() if i not in carried}, pw.ground_z)
@@ -51,15 +72,15 @@ class ExecutorSegmentPlanner:
             seg = choose_stance(
                 primitive,
                 pw.staircase,
-                self.cfg,
+                cfg,
                 pushed_m,
-                foothold_free=pw.foothold_free(self.cfg),
+                foothold_free=pw.foothold_free(cfg),
                 d_max_m=target_m,
                 body_free=body_clear_of(obstacles, pw.staircase),
             )
-            plan = self.planner.plan(pw, object_id, primitive, seg.body, leg=seg.leg, d0_m=pushed_m, d_max_m=target_m)
+            plan = planner.plan(pw, object_id, primitive, seg.body, leg=seg.leg, d0_m=pushed_m, d_max_m=target_m)
         except (PlanningError, ValueError) as e:
-            raise ports.PlanningError(f"{self.planner.name}: {e}") from e
+            raise ports.PlanningError(f"{planner.name}: {e}") from e
         b = plan.body
         return ports.SegmentPlan(
             leg=plan.leg,

@@ -30,6 +30,8 @@ AT_FORCE_SHARE = 0.8
 #: on a tilt the lead is cut to this share of itself at every update (the body tips in tenths
 #: of a second: 60 N tilted a tripod past 8° within 0.4 s, measured)
 TILT_BACKOFF_SHARE = 0.7
+#: why a stall pressed as hard as the tripod allows
+TILT_WHY, LIMIT_WHY = "the body tilted", "the force limit"
 
 
 def ray_exit_distance(origin: FloatArray, direction: FloatArray, polygon: FloatArray) -> float | None:
@@ -105,9 +107,12 @@ class PushGovernor:
         self.tilt_margin_deg, self.tilt_rate_deg_s = tilt_margin_deg, tilt_rate_deg_s
         self.reset()
 
-    def reset(self, tilt_deg: float | None = None) -> None:
-        """A new push (``tilt_deg``: the body tilt it starts from)."""
+    def reset(self, tilt_deg: float | None = None, direction: FloatArray | None = None) -> None:
+        """A new push (``tilt_deg``: the body tilt it starts from; ``direction``: the push's, in
+        which a foot must advance to count as moving: a foot that slides along the face of an
+        object that does not give way has not moved it)."""
         self._tilt0 = 0.0 if tilt_deg is None else tilt_deg
+        self._u = None if direction is None else np.asarray(direction, dtype=np.float64) / np.linalg.norm(direction)
         self._breakaway_lead = self.max_lead_m
         self._lead = self.max_lead_m
         self._ramping = False
@@ -118,9 +123,30 @@ class PushGovernor:
         self.force_n, self.limit_n = 0.0, math.inf  # the latest estimate and limit
         self.why_saturated = ""
 
-    def lose_contact(self) -> None:
+    def lose_contact(self, foot: FloatArray | None = None) -> None:
+        """The contact estimate dropped. A foot that backed off at the tripod's limit (or on a
+        tilt) and still stands where it stalled rests against the object it could not move: the
+        stall goes on, without a new full lead (which would strike the object again)."""
+        if (
+            foot is not None
+            and self._anchor is not None
+            and self._saturated_since is not None
+            and self.why_saturated in (TILT_WHY, LIMIT_WHY)
+            and self._moved_m(foot, signed=False) <= self.eps_m
+        ):
+            return
         self._anchor, self._saturated_since, self._last = None, None, None
         self._lead, self._ramping = self._breakaway_lead, False
+
+    def _moved_m(self, foot: FloatArray, signed: bool = True) -> float:
+        """How far the foot has moved from where it stopped: along the push when it is known
+        (``signed``: forward; else either way), else in any direction."""
+        assert self._anchor is not None
+        d = np.asarray(foot) - self._anchor[1]
+        if self._u is None:
+            return float(np.linalg.norm(d))
+        along = float(d @ self._u)
+        return along if signed else abs(along)
 
     @property
     def watching(self) -> bool:
@@ -144,7 +170,7 @@ class PushGovernor:
         self._last = (now_s, tilt_deg)
         self.peak_force_n = max(self.peak_force_n, force_n)
         self.force_n, self.limit_n = force_n, limit_n
-        if self._anchor is None or float(np.linalg.norm(foot - self._anchor[1])) > self.eps_m:
+        if self._anchor is None or self._moved_m(foot) > self.eps_m:
             if self._ramping:  # the object gave way at this lead: keep it while it slides
                 self._breakaway_lead = max(self._breakaway_lead, self._lead)
                 self._lead, self._ramping = self._breakaway_lead, False
@@ -155,11 +181,13 @@ class PushGovernor:
             lead = self._lead - BACKOFF_RATE * self.ramp_m_s * dt
             if tilted:
                 lead = min(lead, TILT_BACKOFF_SHARE * self._lead)
-            if force_n >= limit_n > 0:  # an impedance: the force scales with the lead
-                lead = min(lead, self._lead * limit_n / force_n)
-            self._lead = max(self.hold_lead_m, lead)
+            if force_n >= limit_n and force_n > 0:  # an impedance: the force scales with the lead
+                lead = min(lead, self._lead * max(limit_n, 0.0) / force_n)
+            # no floor at the hold lead: the leg's servos are stiff (35 N at the 8 mm hold lead,
+            # measured), and a tripod at its limit must not press at all
+            self._lead = max(0.0, lead)
             if still:
-                self._saturate(now_s, "the body tilted" if tilted else "the force limit")
+                self._saturate(now_s, TILT_WHY if tilted else LIMIT_WHY)
         elif still and not ramp:
             self._lead = min(self._lead, self.hold_lead_m)
             self._saturate(now_s, "a stop after the object had moved")

@@ -1,14 +1,19 @@
 """Task plan: which objects to push, in which direction, and in what order (beyond the paper).
 
 The method leaves task-plan generation out of scope. This planner clears a climbing corridor:
-a lateral band of the staircase (robot width + margin) that the robot walks up. Static objects
-cannot be moved, so the corridor is shifted sideways to avoid them when the staircase is wide
-enough; every movable object that still intersects the corridor gets one task, lowest tread
-first, pushed in the direction that clears the corridor with the shortest push.
+a lateral band of the staircase (robot width + margin) that the robot walks up. Every push runs
+to its primitive's end, so the plan chooses, for all movable objects together, which to leave
+and which way to push the others: the choice whose end boxes (and the static objects) leave the
+widest corridor up to the planned width, then the one with the fewest pushes, then the shortest
+total push, then the corridor nearest the stair centre line. Pushing each object the shorter way
+out of a central corridor can leave no corridor at all where both ways to one wall would (two
+objects on different treads of a walled staircase, pushed to opposite walls). Tasks run lowest
+tread first.
 """
 
 from __future__ import annotations
 
+import itertools
 import logging
 from dataclasses import dataclass
 
@@ -49,9 +54,8 @@ class PlanError(ValueError):
     """An explicit plan names an unknown object or a primitive it does not have."""
 
 
-#: corridor centres are tried every this many metres across the stairs; the climb corridor's
-#: margins shrink by this step down to the minimum (m)
-CORRIDOR_STEP_M = 0.01
+#: a primitive shorter than this (m) is no push option
+MIN_PUSH_M = 0.01
 
 
 def _lateral_span(stairs: Staircase, box: OrientedBox) -> tuple[float, float]:
@@ -63,41 +67,83 @@ def _in_corridor(span: tuple[float, float], center: float, half: float) -> bool:
     return span[1] > center - half and span[0] < center + half
 
 
-def _choose_corridor(stairs: Staircase, statics: list[TrackedObject], width: float) -> float | None:
-    """Corridor centre (stair y) closest to the stair centre line that avoids every static object."""
-    half = width / 2
-    lo = stairs.y_center_m - stairs.width_m / 2 + half
-    hi = stairs.y_center_m + stairs.width_m / 2 - half
-    if lo > hi:
-        return None
-    candidates = np.arange(lo, hi + 1e-9, CORRIDOR_STEP_M)
-    candidates = candidates[np.argsort(np.abs(candidates - stairs.y_center_m), kind="stable")]
-    spans = [_lateral_span(stairs, o.box) for o in statics]
-    for c in candidates:
-        if not any(_in_corridor(s, float(c), half) for s in spans):
-            return float(c)
-    return None
+def widest_corridor(
+    stairs: Staircase,
+    spans: list[tuple[float, float]],
+    prefer_y_m: float,
+    max_width_m: float,
+    min_width_m: float = 0.0,
+) -> tuple[float, float] | None:
+    """(centre, width) of the widest corridor up the treads (at most ``max_width_m``) that no
+    lateral span (stair y) intrudes into, its centre nearest ``prefer_y_m``; None when it is
+    narrower than ``min_width_m``."""
+    lo, hi = stairs.y_center_m - stairs.width_m / 2, stairs.y_center_m + stairs.width_m / 2
+    gaps, edge = [], lo
+    for a, b in sorted(spans):
+        if a > edge:
+            gaps.append((edge, min(a, hi)))
+        edge = max(edge, b)
+    if edge < hi:
+        gaps.append((edge, hi))
+    best: tuple[float, float] | None = None
+    for a, b in gaps:
+        width = min(b - a, max_width_m)
+        center = float(np.clip(prefer_y_m, a + width / 2, b - width / 2))
+        key = (round(width, 3), -abs(center - prefer_y_m))
+        if width > 0 and (best is None or key > (round(best[1], 3), -abs(best[0] - prefer_y_m))):
+            best = (center, width)
+    return best if best is not None and best[1] >= min_width_m - 1e-9 else None
 
 
-def _clearing_options(
-    obj: TrackedObject, span: tuple[float, float], center: float, half: float
-) -> list[tuple[float, PushDirection]]:
-    """(push needed, direction) for each primitive of ``obj`` that moves it out of the band."""
-    needs = {PushDirection.LEFT: (center + half) - span[0], PushDirection.RIGHT: span[1] - (center - half)}
-    options = []
-    for d, need in needs.items():
-        prim = obj.primitive(d)
-        if prim is not None and prim.length_m + 1e-6 >= need:
-            options.append((need, d))
-    return options
+@dataclass(frozen=True)
+class _Choice:
+    """One assignment of the movable objects: pushed (direction) or left (None), and its corridor."""
+
+    directions: tuple[PushDirection | None, ...]
+    corridor: tuple[float, float] | None
+    pushes: int
+    push_m: float
+
+    def score(self, stairs: Staircase) -> tuple[float, int, float, float]:
+        width = -1.0 if self.corridor is None else round(self.corridor[1], 3)
+        off_centre = 0.0 if self.corridor is None else abs(self.corridor[0] - stairs.y_center_m)
+        return (width, -self.pushes, -round(self.push_m, 3), -off_centre)
 
 
-def plan_tasks(world: WorldModel, robot_width_m: float = 0.5, margin_m: float = 0.1) -> TaskPlan:
+def _choose_pushes(
+    stairs: Staircase, statics: list[TrackedObject], movable: list[TrackedObject], width: float
+) -> _Choice:
+    """The best assignment of the movable objects (see the module docstring)."""
+    fixed = [_lateral_span(stairs, o.box) for o in statics]
+    options: list[list[tuple[PushDirection | None, tuple[float, float], float]]] = []
+    for obj in movable:
+        opts: list[tuple[PushDirection | None, tuple[float, float], float]] = [
+            (None, _lateral_span(stairs, obj.box), 0.0)
+        ]
+        for d in (PushDirection.LEFT, PushDirection.RIGHT):
+            prim = obj.primitive(d)
+            if prim is not None and prim.length_m > MIN_PUSH_M:
+                opts.append((d, _lateral_span(stairs, prim.end_box), prim.length_m))
+        options.append(opts)
+    best: _Choice | None = None
+    for combo in itertools.product(*options):
+        corridor = widest_corridor(stairs, fixed + [span for _, span, _ in combo], stairs.y_center_m, width)
+        pushed = [length for d, _, length in combo if d is not None]
+        choice = _Choice(tuple(d for d, _, _ in combo), corridor, len(pushed), float(sum(pushed)))
+        if best is None or choice.score(stairs) > best.score(stairs):
+            best = choice
+    assert best is not None
+    return best
+
+
+def plan_tasks(
+    world: WorldModel, robot_width_m: float = 0.5, margin_m: float = 0.1, min_margin_m: float = 0.03
+) -> TaskPlan:
     """Plan pushes that clear a climbing corridor on the first staircase of ``world``.
 
-    The corridor is the one closest to the stair centre line that avoids the static objects; the
-    objects that no primitive moves out of it are pushed as far as possible (the climb corridor is
-    chosen again from where the objects really lie once the pushes are done: :func:`climb_corridor`).
+    Blocked when the static objects leave no corridor of robot width + 2 ``margin_m``; else the
+    pushes are chosen as the module docstring says (the climb corridor is chosen again from where
+    the objects really lie once the pushes are done: :func:`climb_corridor`).
     """
     stairs = world.staircase()
     width = robot_width_m + 2 * margin_m
@@ -106,8 +152,10 @@ def plan_tasks(world: WorldModel, robot_width_m: float = 0.5, margin_m: float = 
     active = [o for o in world.objects() if o.status not in (ObjectStatus.OFF_STAIRCASE, ObjectStatus.LOST)]
     statics = [o for o in active if o.movability is Movability.STATIC]
     movable = [o for o in active if o.movability is not Movability.STATIC]
-    center = _choose_corridor(stairs, statics, width)
-    if center is None:
+    if (
+        widest_corridor(stairs, [_lateral_span(stairs, o.box) for o in statics], stairs.y_center_m, width, width)
+        is None
+    ):
         ids = ", ".join(str(o.id) for o in statics) or "none"
         return TaskPlan(
             (),
@@ -118,26 +166,23 @@ def plan_tasks(world: WorldModel, robot_width_m: float = 0.5, margin_m: float = 
                 f"static objects (ids {ids})"
             ),
         )
+    choice = _choose_pushes(stairs, statics, movable, width)
+    clears = choice.corridor is not None and choice.corridor[1] >= robot_width_m + 2 * min_margin_m - 1e-9
+    center, width = choice.corridor or (stairs.y_center_m, width)
     half = width / 2
     tasks: list[tuple[int, float, PushTask]] = []
-    for obj in movable:
-        span = _lateral_span(stairs, obj.box)
-        if not _in_corridor(span, center, half):
+    for obj, d in zip(movable, choice.directions, strict=True):
+        if d is None:
             continue
-        options = _clearing_options(obj, span, center, half)
+        lo, hi = _lateral_span(stairs, obj.box)
+        need = (center + half) - lo if d is PushDirection.LEFT else hi - (center - half)
+        reason = (
+            f"clears the corridor after {need:.2f} m"
+            if clears
+            else "no choice of pushes clears a corridor for the robot; pushing as far as possible"
+        )
         step = obj.step_index if obj.step_index is not None else 0
-        if not options:
-            needs = {PushDirection.LEFT: (center + half) - span[0], PushDirection.RIGHT: span[1] - (center - half)}
-            task = PushTask(
-                obj.id,
-                min(needs, key=lambda d: needs[d]),
-                0.0,
-                reason="no primitive clears the corridor; pushing as far as possible",
-            )
-        else:
-            need, d = min(options)
-            task = PushTask(obj.id, d, float(need), reason=f"clears the corridor after {need:.2f} m")
-        tasks.append((step, float(obj.box.center[2]), task))
+        tasks.append((step, float(obj.box.center[2]), PushTask(obj.id, d, max(float(need), 0.0), reason=reason)))
     tasks.sort(key=lambda t: (t[0], t[1]))
     plan = TaskPlan(tuple(t for _, _, t in tasks), center, width)
     log.info(
@@ -169,19 +214,8 @@ def climb_corridor(
         return None
     on_stairs = [o for o in world.objects() if o.status is not ObjectStatus.OFF_STAIRCASE]
     spans = [_lateral_span(stairs, o.box) for o in on_stairs]
-    margin = max((max_width_m - robot_width_m) / 2, min_margin_m)
-    while margin >= min_margin_m - 1e-9:
-        width = robot_width_m + 2 * margin
-        half = width / 2
-        lo = stairs.y_center_m - stairs.width_m / 2 + half
-        hi = stairs.y_center_m + stairs.width_m / 2 - half
-        if lo <= hi:
-            candidates = np.arange(lo, hi + 1e-9, CORRIDOR_STEP_M)
-            free = [float(c) for c in candidates if not any(_in_corridor(sp, float(c), half) for sp in spans)]
-            if free:
-                return min(free, key=lambda c: abs(c - prefer_y_m)), width
-        margin -= CORRIDOR_STEP_M
-    return None
+    width = max(max_width_m, robot_width_m + 2 * min_margin_m)
+    return widest_corridor(stairs, spans, prefer_y_m, width, robot_width_m + 2 * min_margin_m)
 
 
 def parse_plan_spec(spec: str) -> list[tuple[int, PushDirection]]:

@@ -15,6 +15,7 @@ from pedipush.eval.generator import (
     ROBOT_START_X_M,
     SIDE_CLEARANCE_M,
     Distribution,
+    achievable_gap_m,
     corridor_width_m,
     expect_climb,
     generate_scene,
@@ -22,7 +23,7 @@ from pedipush.eval.generator import (
     widest_gap_m,
     write_scenes,
 )
-from pedipush.scene import ObjectKind, ObjectSpec, Scene, Sides, object_footprint
+from pedipush.scene import ObjectKind, ObjectSpec, Scene, Sides, StaircaseSpec, object_footprint
 
 DIST = Distribution()
 N = 120  # scenes drawn for the coverage checks (≈ 1 s)
@@ -113,7 +114,8 @@ def test_every_generated_scene_respects_the_distribution(sample: list[Scene]) ->
             fp = object_footprint(o)
             assert fp[:, 1].max() <= half - SIDE_CLEARANCE_M + 1e-6, "touches the left wall/edge"
             assert fp[:, 1].min() >= -half + SIDE_CLEARANCE_M - 1e-6, "touches the right wall/edge"
-        assert s.expect_climb == (widest_gap_m(s.staircase, s.objects) >= corridor_width_m())
+        assert s.expect_climb == (achievable_gap_m(s.staircase, s.objects) >= corridor_width_m())
+        assert achievable_gap_m(s.staircase, s.objects) <= widest_gap_m(s.staircase, s.objects) + 1e-9
 
 
 def test_sample_spans_the_ranges(sample: list[Scene]) -> None:
@@ -191,3 +193,40 @@ def test_cli_generate(tmp_path: Path) -> None:
     assert bad.exit_code == 2
     assert "sofa" in bad.output and "allowed" in bad.output
     assert "Traceback" not in bad.output
+
+
+def _box(step: int, lateral: float, width: float, kind: ObjectKind = ObjectKind.BOX) -> ObjectSpec:
+    return ObjectSpec(
+        kind=kind,
+        size_m=(0.2, width, 0.2),
+        mass_kg=40.0 if kind is ObjectKind.ROCK else 1.0,
+        step=step,
+        lateral_m=lateral,
+    )
+
+
+def test_achievable_gap_pushes_objects_on_different_treads_to_one_side() -> None:
+    # 1.1 m walled: 0.17 m on tread 1, 0.30 m on tread 2; to opposite walls 0.63 m, to one wall 0.80 m
+    stairs = StaircaseSpec(steps=4, rise_m=0.17, run_m=0.3, width_m=1.1, sides=Sides.WALLED)
+    objects = [_box(1, 0.10, 0.17), _box(2, -0.10, 0.30)]
+    assert achievable_gap_m(stairs, objects) == pytest.approx(0.80)
+    assert expect_climb(stairs, objects)
+
+
+def test_achievable_gap_on_one_tread_objects_do_not_pass_each_other() -> None:
+    # two 0.3 m boxes on one tread of a 0.9 m walled staircase: pushed apart they leave 0.30 m,
+    # pushed to one wall (0.03 m apart) 0.27 m; one passing through the other would leave 0.60 m
+    stairs = StaircaseSpec(steps=4, rise_m=0.17, run_m=0.3, width_m=0.9, sides=Sides.WALLED)
+    objects = [_box(1, -0.16, 0.3), _box(1, 0.16, 0.3)]
+    assert achievable_gap_m(stairs, objects) == pytest.approx(0.30)
+    assert not expect_climb(stairs, objects)
+    # on different treads both go to one wall: 0.9 - 0.3
+    objects = [_box(1, -0.16, 0.3), _box(2, 0.16, 0.3)]
+    assert achievable_gap_m(stairs, objects) == pytest.approx(0.60)
+
+
+def test_achievable_gap_keeps_rocks_where_they_lie() -> None:
+    stairs = StaircaseSpec(steps=4, rise_m=0.17, run_m=0.3, width_m=1.2, sides=Sides.OPEN)
+    rock = _box(2, 0.0, 0.2, ObjectKind.ROCK)  # leaves 0.5 m each side: too narrow for 0.56 m
+    assert achievable_gap_m(stairs, [rock]) == pytest.approx(0.5)
+    assert not expect_climb(stairs, [rock, _box(1, 0.4, 0.1)])

@@ -107,6 +107,7 @@ class Planner:
     def __init__(self, fail: bool = False, fail_direction: PushDirection | None = None) -> None:
         self.fail, self.fail_direction = fail, fail_direction
         self.calls = 0
+        self.raises: list[float] = []  # push_raise_m of every call
 
     def plan_segment(
         self,
@@ -116,8 +117,10 @@ class Planner:
         pushed_m: float,
         target_m: float,
         carried: tuple[int, ...] = (),
+        push_raise_m: float = 0.0,
     ) -> SegmentPlan:
         self.calls += 1
+        self.raises.append(push_raise_m)
         if self.fail or primitive.direction is self.fail_direction:
             raise PlanningError("goal voxel occupied")
         a = primitive.contact_at(pushed_m) - primitive.direction_vec * 0.05
@@ -161,7 +164,7 @@ def run(
     foot_moves: bool = True,
     max_ticks: int = 4000,
     foot_stops_at_m: float = 0.0,
-    push_force_n: float = 60.0,
+    push_force_n: float = 40.0,  # below the 45 N limit (a push above it backs off to no lead)
     approach_tilt_deg: float = 0.0,
     approach_contact_m: float | None = None,
     caught_holds_foot: bool = True,
@@ -374,6 +377,7 @@ class BlockedUntilPushed(Planner):
         pushed_m: float,
         target_m: float,
         carried: tuple[int, ...] = (),
+        push_raise_m: float = 0.0,
     ) -> SegmentPlan:
         if object_id == self.blocked and not self.others:
             self.refused += 1
@@ -450,6 +454,7 @@ class ChainPlanner(Planner):
         pushed_m: float,
         target_m: float,
         carried: tuple[int, ...] = (),
+        push_raise_m: float = 0.0,
     ) -> SegmentPlan:
         if object_id == self.target:
             self.planned_carried.append(carried)
@@ -529,11 +534,25 @@ def test_contact_long_before_the_push_starts_ends_the_approach() -> None:
     few cm nearer than its box) is not."""
     w, _ = world_with_box(0.05)
     tr = ScriptedTracker(w, [1.0])
-    ex, _ = make(w, tr, Planner())
+    planner = Planner()
+    ex, _ = make(w, tr, planner)
     run(ex, tr, approach_contact_m=1.0)
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.NOT_CLEARED and rec.pushes == 0
     assert rec.reason.startswith("approach aborted: the leg touched something") and "before the push" in rec.reason
+    # each caught approach was re-planned higher (twice), straight from the four-leg stance
+    assert rec.raises == 2 and planner.raises == [0.0, pytest.approx(0.03), pytest.approx(0.06)]
+    path = [t.target for t in ex.transitions]
+    i = path.index(Phase.APPROACH)
+    assert path[i + 1 : i + 4] == [Phase.RETREAT, Phase.STAND_DOWN, Phase.PLAN_SEGMENT]
+    assert "begin" not in tr.calls
+    # no raise configured: the first caught approach ends the task
+    w1, _ = world_with_box(0.05)
+    tr1 = ScriptedTracker(w1, [1.0])
+    planner1 = Planner()
+    ex1, _ = make(w1, tr1, planner1, caught_max_raises=0)
+    run(ex1, tr1, approach_contact_m=1.0)
+    assert ex1.records[0].outcome is TaskOutcome.NOT_CLEARED and planner1.raises == [0.0]
     w2, _ = world_with_box(0.05)
     tr2 = ScriptedTracker(w2, [1.0])
     ex2, _ = make(w2, tr2, Planner())

@@ -112,3 +112,46 @@ def test_an_object_that_already_moved_is_held_gently_not_ramped() -> None:
         t += 0.02
     assert max(leads[20:]) <= 0.008 + 1e-9 and gov.stalled_for(t) > 2.5
     assert gov.why_saturated == "a stop after the object had moved"
+
+
+def test_a_tripod_at_its_limit_stops_pressing_below_the_hold_lead() -> None:
+    """The leg's servos are stiff (4.4 kN/m: 35 N at the 8 mm hold lead). With the tripod's limit
+    at 0 (its CoM at the stability margin, the body tipping) the lead must go to zero, not rest
+    at the hold lead and press on; the stall still counts, at the force limit."""
+    gov = governor()
+    leads, t = run_still(gov, force_per_m=4400.0, limit_n=0.0, seconds=2.0)
+    assert leads[0] == pytest.approx(0.04)  # the free approach's lead at first contact
+    assert 4400.0 * leads[3:].max() < 2.0  # then at most one ramp step (0.4 mm) at a time
+    assert gov.stalled_for(t) > 1.5 and gov.why_saturated == "the force limit" and gov.at_force
+    leads, t = run_still(governor(), force_per_m=4400.0, limit_n=20.0, seconds=3.0)
+    assert 4400.0 * leads[10:].max() <= 20.0 * 1.1  # held at the limit, below the hold lead's 35 N
+
+
+def test_a_foot_that_backed_off_keeps_its_stall_when_the_contact_estimate_drops() -> None:
+    gov = governor()
+    run_still(gov, force_per_m=4400.0, limit_n=0.0, seconds=1.0)
+    stalled = gov.stalled_for(1.0)
+    foot = np.zeros(3)
+    gov.lose_contact(foot + np.array([0.0, -0.003, 0.0]))  # no force, so no contact: still there
+    assert gov.stalled_for(1.0) == pytest.approx(stalled)
+    assert float(np.linalg.norm(gov.target(foot + np.array([0, 1.0, 0]), foot))) < 0.001  # no new strike
+    gov.lose_contact(foot + np.array([0.0, -0.05, 0.0]))  # the foot left the object: a new contact
+    assert gov.stalled_for(1.0) == 0.0
+    assert float(np.linalg.norm(gov.target(foot + np.array([0, 1.0, 0]), foot) - foot)) == pytest.approx(0.04)
+
+
+def test_a_foot_sliding_along_the_face_of_an_object_has_not_moved_it() -> None:
+    """A foot that slips 2 cm sideways on a rock's face (the push is along +y) keeps its stall
+    and its lead; only progress along the push counts as the object giving way."""
+    gov = governor()
+    gov.reset(0.0, np.array([0.0, 1.0, 0.0]))
+    foot, t = np.zeros(3), 0.0
+    while t < 1.5:
+        target = gov.target(foot + np.array([0.0, 1.0, 0.0]), foot)
+        gov.update(t, foot, 4400.0 * float(np.linalg.norm(target - foot)), 45.0, 0.0)
+        t += 0.02
+    stalled, lead = gov.stalled_for(t), float(np.linalg.norm(gov.target(foot + np.array([0, 1.0, 0]), foot) - foot))
+    slid = foot + np.array([0.02, 0.002, 0.01])
+    gov.update(t, slid, 4400.0 * lead, 45.0, 0.0)
+    assert gov.stalled_for(t) == pytest.approx(stalled)
+    assert float(np.linalg.norm(gov.target(slid + np.array([0, 1.0, 0]), slid) - slid)) <= lead + 1e-9

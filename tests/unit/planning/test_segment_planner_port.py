@@ -45,3 +45,22 @@ def test_failures_become_the_executors_planning_error() -> None:
     prim = straight_primitive(PlanningWorld.from_world_model(wm), oid, PushDirection.LEFT, 1)
     with pytest.raises(ports.PlanningError, match="past the primitive's end"):
         ExecutorSegmentPlanner(PlanningConfig()).plan_segment(wm, oid, prim, prim.length_m, prim.length_m)
+
+
+def test_a_raised_push_carries_the_foot_higher_or_says_it_cannot() -> None:
+    """After a leg caught on the approach the executor asks for the push higher: the whole push
+    runs that much higher; on an object too low for it the port says so (a PlanningError)."""
+    wm, oid = _world()
+    prim = straight_primitive(PlanningWorld.from_world_model(wm), oid, PushDirection.RIGHT, 1)
+    port = ExecutorSegmentPlanner(PlanningConfig())
+    low = port.plan_segment(wm, oid, prim, 0.0, prim.length_m)
+    box = prim.path[0]
+    cap = box.bottom_z + 0.6 * float(box.size[2])
+    raise_m = min(0.03, cap - box.bottom_z - PlanningConfig().push_height_m)
+    assert raise_m >= 0.01, "the default scene's box is tall enough for a raised push"
+    high = port.plan_segment(wm, oid, prim, 0.0, prim.length_m, push_raise_m=raise_m)
+    assert np.allclose(low.push.points[:, 2], low.push.points[0, 2])  # a level push
+    assert np.allclose(high.push.points[:, 2], low.push.points[0, 2] + raise_m)
+    at_cap = ExecutorSegmentPlanner(PlanningConfig(push_height_m=cap - box.bottom_z))  # pushes at 0.6 × height
+    with pytest.raises(ports.PlanningError, match="cannot go higher"):
+        at_cap.plan_segment(wm, oid, prim, 0.0, prim.length_m, push_raise_m=0.03)

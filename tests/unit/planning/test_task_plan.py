@@ -125,3 +125,49 @@ def test_climb_corridor_avoids_a_lost_object_where_it_was_last_seen() -> None:
     w.set_status(lost, ObjectStatus.OFF_STAIRCASE, "re-detected beyond the tread's open edge")
     center, _ = climb_corridor(w, prefer_y_m=0.3) or (None, None)
     assert center == pytest.approx(0.25)  # the widest corridor nearest the preference
+
+
+def test_objects_on_different_treads_go_to_one_wall_when_opposite_walls_leave_no_corridor() -> None:
+    # a 1.1 m staircase: a 0.17 m object on tread 1 left of centre, a 0.30 m one on tread 2 right of
+    # it. Each pushed the shorter way out of a central corridor (to opposite walls) leaves
+    # 1.1 - 0.17 - 0.30 = 0.63 m at best; both pushed to one wall leave 1.1 - 0.30 = 0.80 m
+    w = WorldModel()
+    w.set_staircase(stairs(width=1.1))
+    small = add(w, 1, 0.10, size_y=0.17)
+    big = add(w, 2, -0.10, size_y=0.30)
+    plan = plan_tasks(w)
+    assert plan.feasible
+    directions = {t.object_id: t.direction for t in plan.tasks}
+    assert set(directions) == {small, big}
+    assert directions[small] is directions[big]
+    assert plan.corridor_width_m == pytest.approx(0.7)
+
+
+def test_an_object_a_shifted_corridor_avoids_is_left_alone() -> None:
+    # 1.6 m wide: a box at y = 0.30 intrudes into the central 0.7 m corridor, but a corridor right
+    # of it (from -0.8 to 0.175) is 0.975 m wide: no push is needed
+    w = WorldModel()
+    w.set_staircase(stairs(width=1.6))
+    add(w, 1, 0.30)
+    plan = plan_tasks(w)
+    assert plan.feasible and plan.tasks == ()
+    assert plan.corridor_center_y_m + plan.corridor_width_m / 2 <= 0.30 - 0.125 + 1e-9
+    assert plan.corridor_width_m == pytest.approx(0.7)
+
+
+def test_no_choice_clears_a_corridor_pushes_for_the_widest_gap() -> None:
+    # 0.9 m wide, two 0.3 m boxes on different treads (spans -0.27..0.03 and -0.03..0.27) whose
+    # primitives reach only 0.05 m: no 0.56 m corridor can be made. Pushing one box 0.05 m
+    # towards the other side opens 0.45 - 0.22 = 0.23 m, the widest any choice gets
+    w = WorldModel()
+    w.set_staircase(stairs(width=0.9))
+    a = add(w, 1, 0.12, size_y=0.3, reach=0.05)
+    b = add(w, 2, -0.12, size_y=0.3, reach=0.05)
+    plan = plan_tasks(w)
+    assert plan.feasible
+    assert [(t.object_id, t.direction) for t in plan.tasks] in (
+        [(a, PushDirection.RIGHT)],
+        [(b, PushDirection.LEFT)],
+    )
+    assert "pushing as far as possible" in plan.tasks[0].reason
+    assert plan.corridor_width_m == pytest.approx(0.23)
