@@ -299,6 +299,11 @@ executor:
   # 1.4-1.5 cm (p95) on the default and walled-box-can dry runs.
   approach_caught_force_n: 8.0  # N at the foot (joint-torque estimate): stop at once
   approach_held_back_m: 0.04  # m behind the path point, on two ticks in a row: stop
+  # a leg caught on the approach: the next approach pushes this much higher (m), up to this many times (0: the
+  # task ends). In the sim the caught link was the shin, 4 mm into the nose of the object's tread, the foot 7
+  # cm above that tread (dev seeds: 18 of 120 trials failed so)
+  caught_raise_m: 0.03
+  caught_max_raises: 2
   observe_timeout_s: 3.0  # wait this long for a post-push visual update
   walk_timeout_s: 40.0  # one walk (a leg of a route) must finish within this (s)
   climb_timeout_s: 90.0  # the climb walk must finish within this (s)
