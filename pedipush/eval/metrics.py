@@ -15,6 +15,8 @@ Z95 = 1.959963984540054
 
 #: Every failed object and every failed trial gets exactly one of these (README: "Failure causes").
 #: The first ten are the issue's list; the last five name what none of them covers.
+#: the executor reason of an object the task plan leaves where it is (outside the climb corridor)
+LEFT_BY_PLAN = "not in the task plan"
 FAILURE_CAUSES: tuple[str, ...] = (
     "perception miss",  # the object was never matched to a tracked object
     "tracking lost after push",  # lost its identity (not re-detected, or re-detected as another object)
@@ -23,7 +25,7 @@ FAILURE_CAUSES: tuple[str, ...] = (
     "planner: no stance / no foot path",  # no foot path or no primitive for the push
     "walk blocked",  # the local planner failed or timed out walking to the push stance
     "fell",  # the robot fell
-    "climb failed",  # objects done, but the robot did not climb when it should have
+    "climb failed",  # objects done (or left in place by the plan), but the robot did not climb when it should have
     "timeout",  # the sim trial timeout or the campaign's wall-clock limit
     "crash",  # the trial process raised or died
     "not marked static",  # an immovable object that was never marked static
@@ -79,6 +81,9 @@ def object_cause(obj: dict[str, Any], entry: dict[str, Any]) -> str | None:
     outcome, expected = obj.get("outcome"), obj.get("expected")
     if outcome == "skipped" and obj.get("tracked_id") is None:
         return _trial_level_cause(entry) or "perception miss"
+    if outcome == "skipped" and reason == LEFT_BY_PLAN:
+        # tracked, and left where it is by the plan: it succeeds once the robot climbs past it
+        return _trial_level_cause(entry) or "climb failed"
     if reason == "the robot fell":
         return "fell"  # the fall ended this object's task (whatever its box says after)
     err = obj.get("final_tracking_error_m")
@@ -125,11 +130,13 @@ def trial_cause(entry: dict[str, Any]) -> str | None:
     cause = _trial_level_cause(entry)
     if cause is not None:
         return cause
-    for obj in entry.get("objects", []):
-        c = object_cause(obj, entry)
-        if c is not None:
+    causes = [c for c in (object_cause(obj, entry) for obj in entry.get("objects", [])) if c is not None]
+    # an object left in place fails only because the robot did not climb past it: another
+    # object's failure, if any, is why
+    for c in causes:
+        if c != "climb failed":
             return c
-    if not entry.get("climbed") and entry.get("expect_climb", True):
+    if causes or (not entry.get("climbed") and entry.get("expect_climb", True)):
         return "climb failed"
     return "other"
 

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from pedipush.eval.metrics import LEFT_BY_PLAN
 from pedipush.eval.outcome import GroundTruth, Tolerances, match_initial, object_outcome, to_world
 from pedipush.planning.executor_types import Phase, TaskOutcome, TaskRecord, Transition
 from pedipush.runtime.session import RunResult
@@ -83,7 +84,7 @@ def trial_objects(result: RunResult, truth: GroundTruth, ids: dict[int, int], to
         row["pushes"] = sum(r.pushes for r in recs)
         row["prediction_errors_m"] = [round(e, 4) for r in recs for e in r.prediction_errors_m]
         row["executor_outcome"] = recs[-1].outcome.value if recs and recs[-1].outcome else None
-        row["executor_reason"] = recs[-1].reason if recs else ("not in the task plan" if oid else "never detected")
+        row["executor_reason"] = recs[-1].reason if recs else (LEFT_BY_PLAN if oid else "never detected")
         if not recs and result.climbed and row["identity_kept"] and t.untouched():
             # outside the climb corridor and left alone (shared/SCENES.md): a success when the
             # world model knows it and the robot climbed past it without touching it
@@ -141,7 +142,7 @@ def world_objects(result: RunResult) -> list[dict[str, Any]]:
                 "movability": o.movability.value,
                 "status": o.status.value,
                 "executor_outcome": last.value if last else None,
-                "executor_reason": recs[-1].reason if recs else "not in the task plan",
+                "executor_reason": recs[-1].reason if recs else LEFT_BY_PLAN,
             }
         )
     return out

@@ -163,6 +163,14 @@ def test_static_check_and_climb_causes() -> None:
     assert object_cause(ok, e) is None
     assert trial_cause(e) == "climb failed"
     assert trial_cause(_entry("closed-loop", [ok])) is None
+    # an object the plan left in place fails only with the climb past it: not a perception miss,
+    # and another object's failure is the trial's cause
+    left = _obj(0, "can", "skipped", False, tracked_id=3, executor_reason="not in the task plan")
+    caught = _obj(1, "box", "not_cleared", False, executor_reason="approach aborted: the leg touched something")
+    e = _entry("closed-loop", [left, caught], climbed=False, success=False)
+    assert object_cause(left, e) == "climb failed"
+    assert trial_cause(e) == "leg caught on approach"
+    assert trial_cause(_entry("closed-loop", [left], climbed=False, success=False)) == "climb failed"
 
 
 def _entries() -> list[dict[str, Any]]:
