@@ -15,6 +15,7 @@ from pedipush.planning.executor_motion import (
     WalkRoute,
     approach_route,
     fallback_retreat,
+    retrace,
     step_back_pose,
 )
 from pedipush.planning.executor_ports import (
@@ -454,6 +455,7 @@ class TaskPlanExecutor:
             # the leg goes back and the next approach carries the foot higher, over the nose
             self._rec.raises += 1
             self._raise_after_stand = True
+            self._retreat = retrace(self._seg.approach, self._elapsed, self.feedback.foot_position)
             self._go(
                 Phase.RETREAT,
                 f"{why}: the leg goes back; the next approach pushes {self._push_raise_m() * 100:.0f} cm higher",
@@ -461,6 +463,7 @@ class TaskPlanExecutor:
             return
         if why:
             # the foot path is what tips it: the task ends, with the foot taken back first
+            self._retreat = retrace(self._seg.approach, self._elapsed, self.feedback.foot_position)
             self._rec.outcome, self._rec.reason = TaskOutcome.NOT_CLEARED, f"approach aborted: {why}"
             self._go(Phase.RETREAT, f"{why}: the leg goes back before the tripod tips")
             return

@@ -93,3 +93,15 @@ def fallback_retreat(foot: FloatArray, rest: FloatArray, push_dir: FloatArray) -
     seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     times = np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / FALLBACK_SPEED_M_S, FALLBACK_MIN_SEGMENT_S))])
     return FootTrajectory(times, pts)
+
+
+def retrace(traj: FootTrajectory, until_s: float, foot: FloatArray | None) -> FootTrajectory:
+    """The way back along ``traj`` from where it was stopped at ``until_s`` (from the measured
+    ``foot`` when known) to its start, at the fallback speed: the path the foot came by was free
+    up to there, where a new one may press a caught link on (a shin on a tread nose, dragged
+    sideways or down by the fallback path, tipped a tripod on the dev seeds)."""
+    keep = traj.times_s < until_s
+    pts = np.vstack([traj.at(until_s)[None] if foot is None else np.asarray(foot)[None], traj.points[keep][::-1]])
+    seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    times = np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / FALLBACK_SPEED_M_S, 1e-3))])
+    return FootTrajectory(times, pts)

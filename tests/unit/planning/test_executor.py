@@ -12,7 +12,7 @@ from hal.fake import open_fake_backend
 from hal.protocols import Robot
 from hal.types import WalkState, WalkStatus
 from pedipush.planning.executor import PHASES, Phase, TaskOutcome, TaskPlanExecutor
-from pedipush.planning.executor_motion import fallback_retreat
+from pedipush.planning.executor_motion import fallback_retreat, retrace
 from pedipush.planning.executor_ports import (
     Carried,
     ChainPush,
@@ -169,8 +169,10 @@ def run(
     approach_contact_m: float | None = None,
     caught_holds_foot: bool = True,
     approach_force_n: float = 0.0,
+    trace: list[tuple[Phase, np.ndarray | None]] | None = None,
 ) -> None:
-    """Plays the control task: walks via the robot, reports contact and stance feedback."""
+    """Plays the control task: walks via the robot, reports contact and stance feedback
+    (``trace`` collects each tick's phase and foot target)."""
     robot = ROBOTS[ex]
     t = 0.0
     walk_id = 0
@@ -216,6 +218,8 @@ def run(
         if ex.phase is Phase.OBSERVE:
             tracker.see()
         ex.tick(t)
+        if trace is not None:
+            trace.append((ex.phase, None if ex.request.foot_target is None else np.array(ex.request.foot_target)))
         t += DT
     raise AssertionError(f"executor did not finish: {ex.phase}")
 
@@ -625,6 +629,34 @@ def test_fallback_retreat_never_sweeps_down_across_a_tread_nose() -> None:
     assert all(pts[k, 2] == pytest.approx(high) and pts[k + 1, 2] == pytest.approx(high) for k in moving_back)
     assert np.allclose(pts[-2, :2], rest[:2])
     assert np.all(np.diff(traj.times_s) > 0)
+
+
+def test_a_stopped_approach_goes_back_the_way_it_came() -> None:
+    """A caught approach retreats along the path it flew (free up to there), reversed."""
+    pts = np.array([[1.2, 0.0, 0.3], [1.2, 0.0, 0.45], [1.5, 0.0, 0.45], [1.5, -0.2, 0.45]])
+    approach = FootTrajectory(np.array([0.0, 0.5, 1.5, 2.5]), pts)
+    foot = np.array([1.4, 0.01, 0.44])  # caught at 1.2 s, 1 cm off the path
+    back = retrace(approach, 1.2, foot)
+    assert np.allclose(back.points, [foot, pts[1], pts[0]])
+    assert np.all(np.diff(back.times_s) > 0)
+    assert np.allclose(retrace(approach, 1.2, None).points[0], approach.at(1.2))
+
+
+def test_a_caught_approach_retreats_along_its_own_path() -> None:
+    w, _ = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner(), caught_max_raises=0)
+    trace: list[tuple[Phase, np.ndarray | None]] = []
+    run(ex, tr, approach_contact_m=1.0, trace=trace)
+    assert ex.records[0].reason.startswith("approach aborted: the leg touched")
+    # the fake planner's approach flies along stair x at the pre-contact point's y; its planned
+    # retreat starts at the push's end, 0.4 m aside: the foot went back along the approach instead
+    approach = [t for ph, t in trace if ph is Phase.APPROACH and t is not None]
+    retreat = [t for ph, t in trace if ph is Phase.RETREAT and t is not None]
+    assert approach and retreat
+    assert all(abs(t[1] - approach[0][1]) < 1e-6 for t in retreat)  # no sideways sweep
+    x = np.array([t[0] for t in retreat])
+    assert np.all(np.diff(x) <= 1e-9) and x[-1] < approach[0][0] + 0.05  # back to where it began
 
 
 def test_walk_failure_ends_task_with_reason() -> None:
