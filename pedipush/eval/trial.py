@@ -189,6 +189,7 @@ def trial_summary(
                 "reason": r.reason,
                 "pushes": r.pushes,
                 "retries": r.retries,
+                "raises": r.raises,
                 "prediction_errors_m": [round(e, 4) for e in r.prediction_errors_m],
             }
             for r in result.records
