@@ -345,6 +345,7 @@ class TaskPlanExecutor:
             return False
         rec.task = replace(rec.task, direction=other, reason=why)
         rec.switched = True
+        rec.raises = 0  # another side, another stance: its push starts at the planned height
         self._prim = prim
         self._go(Phase.PLAN_SEGMENT, f"{why}; trying push {other.value}, {prim.length_m:.2f} m primitive")
         return True

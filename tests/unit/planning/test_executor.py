@@ -564,6 +564,28 @@ def test_contact_long_before_the_push_starts_ends_the_approach() -> None:
     assert ex2.records[0].outcome is TaskOutcome.CLEARED
 
 
+class TooLowToRaise(Planner):
+    """The object is too low for a raised push (the port's PlanningError)."""
+
+    def plan_segment(self, world, object_id, primitive, pushed_m, target_m, carried=(), push_raise_m=0.0):  # type: ignore[no-untyped-def]
+        if push_raise_m > 0:
+            self.raises.append(push_raise_m)
+            raise PlanningError("the push cannot go higher: 0.06 m above the tread is already 0.6 of its height")
+        return super().plan_segment(world, object_id, primitive, pushed_m, target_m, carried, push_raise_m)
+
+
+def test_a_caught_approach_on_an_object_too_low_to_push_higher_turns_to_the_other_side() -> None:
+    w, _ = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    planner = TooLowToRaise()
+    ex, _ = make(w, tr, planner)
+    run(ex, tr, approach_contact_m=1.0)
+    rec = ex.records[0]
+    assert rec.switched and rec.pushes == 0
+    # the first side: planned, caught, refused higher; the other side starts at the planned height
+    assert planner.raises[:3] == [0.0, pytest.approx(0.03), 0.0]
+
+
 def test_contact_with_the_foot_on_its_path_does_not_end_the_approach() -> None:
     """Contact read while the foot follows its path is the torque estimator's noise (a loaded
     robot computer reads a few N), not a caught link: the approach goes on and the push clears."""
