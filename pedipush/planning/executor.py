@@ -450,13 +450,15 @@ class TaskPlanExecutor:
     def _on_approach(self) -> None:
         assert self._seg is not None and self._rec is not None
         why, caught = self._approach_tipping()
+        if why:
+            # the foot goes back the way it came (free up to here)
+            self._retreat = retrace(self._seg.approach, self._elapsed, self.feedback.foot_position)
         if why and caught and self._rec.raises < self.settings.caught_max_raises:
             # a link caught before the foot got there (the shin on the nose of the object's tread,
             # seen in the sim; the planner's stance model puts the knee higher than it stands):
-            # the leg goes back and the next approach carries the foot higher, over the nose
+            # the next approach carries the foot higher, over the nose
             self._rec.raises += 1
             self._raise_after_stand = True
-            self._retreat = retrace(self._seg.approach, self._elapsed, self.feedback.foot_position)
             self._go(
                 Phase.RETREAT,
                 f"{why}: the leg goes back; the next approach pushes {self._push_raise_m() * 100:.0f} cm higher",
@@ -464,7 +466,6 @@ class TaskPlanExecutor:
             return
         if why:
             # the foot path is what tips it: the task ends, with the foot taken back first
-            self._retreat = retrace(self._seg.approach, self._elapsed, self.feedback.foot_position)
             self._rec.outcome, self._rec.reason = TaskOutcome.NOT_CLEARED, f"approach aborted: {why}"
             self._go(Phase.RETREAT, f"{why}: the leg goes back before the tripod tips")
             return
