@@ -23,7 +23,7 @@ import yaml
 
 from pedipush.config import ConfigError, validate_model
 from pedipush.perception.settings import PerceptionConfig
-from pedipush.planning.task_plan import climb_corridor
+from pedipush.planning.task_plan import climb_corridor, free_gaps
 from pedipush.scene import (
     ObjectKind,
     ObjectSpec,
@@ -181,11 +181,7 @@ def achievable_gap_m(stairs: StaircaseSpec, objects: Sequence[ObjectSpec]) -> fl
                 hi = min(hi, half - width)
             else:
                 lo = max(lo, -half + width)
-        edge, gap = lo, 0.0
-        for a, b in sorted(placed):
-            gap = max(gap, min(a, hi) - edge)
-            edge = max(edge, b)
-        best = max(best, gap, hi - edge)
+        best = max([best] + [b - a for a, b in free_gaps(lo, hi, placed)])
     return best
 
 

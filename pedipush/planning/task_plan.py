@@ -67,6 +67,18 @@ def _in_corridor(span: tuple[float, float], center: float, half: float) -> bool:
     return span[1] > center - half and span[0] < center + half
 
 
+def free_gaps(lo: float, hi: float, spans: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The intervals of [``lo``, ``hi``] that no span (a, b) covers, in order."""
+    gaps, edge = [], lo
+    for a, b in sorted(spans):
+        if min(a, hi) > edge:
+            gaps.append((edge, min(a, hi)))
+        edge = max(edge, b)
+    if edge < hi:
+        gaps.append((edge, hi))
+    return gaps
+
+
 def widest_corridor(
     stairs: Staircase,
     spans: list[tuple[float, float]],
@@ -78,15 +90,8 @@ def widest_corridor(
     lateral span (stair y) intrudes into, its centre nearest ``prefer_y_m``; None when it is
     narrower than ``min_width_m``."""
     lo, hi = stairs.y_center_m - stairs.width_m / 2, stairs.y_center_m + stairs.width_m / 2
-    gaps, edge = [], lo
-    for a, b in sorted(spans):
-        if a > edge:
-            gaps.append((edge, min(a, hi)))
-        edge = max(edge, b)
-    if edge < hi:
-        gaps.append((edge, hi))
     best: tuple[float, float] | None = None
-    for a, b in gaps:
+    for a, b in free_gaps(lo, hi, spans):
         width = min(b - a, max_width_m)
         center = float(np.clip(prefer_y_m, a + width / 2, b - width / 2))
         key = (round(width, 3), -abs(center - prefer_y_m))
