@@ -31,6 +31,13 @@ PROCESS_VARIANCE = 1e-6
 #: mistake, one missed often is), clipped to WALL_VOTES_RANGE so a side can change its mind
 WALL_SIGHTING_VOTES = 4
 WALL_VOTES_RANGE = (-8, 12)
+#: a wall sighted this many times is a landmark of the staircase: a frame that does not find it
+#: votes against it only when it contradicts it, its tread edge measured more than
+#: WALL_CONTRADICT_M past the wall's fused plane (the tread runs on where the wall should stand).
+#: Close by, edge-on or with its upper part out of view a wall often goes unfound for many frames
+#: in a row; forgotten, its points join the objects beside it.
+WALL_LANDMARK_SIGHTINGS = 5
+WALL_CONTRADICT_M = 0.05
 
 
 class StaircaseEstimator:
@@ -128,7 +135,7 @@ class StaircaseEstimator:
             if obs.in_view and obs.wall is not None:
                 # a wall seen is seldom a mistake, a wall missed often is (seen edge-on or close
                 # by, at the image's border, hidden behind an object)
-                vote = WALL_SIGHTING_VOTES if obs.wall else -1
+                vote = WALL_SIGHTING_VOTES if obs.wall else self._miss_vote(side, obs.edge_y_m + shift)
                 self._walls[side] = int(np.clip(self._walls[side] + vote, *WALL_VOTES_RANGE))
                 if obs.wall and not math.isnan(obs.edge_y_m):
                     wy = self._wall_y[side]
@@ -151,6 +158,16 @@ class StaircaseEstimator:
         st = self.staircase()
         assert st is not None
         return st
+
+    def _miss_vote(self, side: int, edge_y_m: float) -> int:
+        """The vote of a frame that had ``side`` in view and found no wall there (``edge_y_m``: its
+        tread edge on the estimate's centre line): -1, or for a landmark wall (sighted
+        WALL_LANDMARK_SIGHTINGS times) -1 only when the edge lies past the wall's plane."""
+        n, wall_y = self._wall_y[side]
+        if n < WALL_LANDMARK_SIGHTINGS or self._walls[side] <= 0:
+            return -1
+        beyond = (edge_y_m - wall_y) * (1.0 if side == 0 else -1.0)
+        return -1 if beyond > WALL_CONTRADICT_M else 0  # NaN (no edge measured): no vote
 
     def staircase(self) -> Staircase | None:
         if self.x is None:

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from pedipush.perception.settings import PerceptionConfig
-from pedipush.perception.stairs.filter import StaircaseEstimator
+from pedipush.perception.stairs.filter import WALL_CONTRADICT_M, WALL_LANDMARK_SIGHTINGS, StaircaseEstimator
 from pedipush.perception.stairs.measurement import SideObservation, StairMeasurement
 
 
@@ -59,3 +60,24 @@ def test_a_wall_seen_outlasts_as_many_frames_that_miss_it() -> None:
     for _ in range(10):
         st = est.update(_frame(-0.55, False))
     assert not st.wall_right  # a side that keeps showing no wall is open in the end
+
+
+def _missed(edge_y_m: float) -> StairMeasurement:
+    """A frame with the right side in view and no wall found there, its tread edge at ``edge_y_m``."""
+    return dataclasses.replace(_frame(-0.55, True), right=SideObservation(True, False, edge_y_m))
+
+
+def test_a_landmark_wall_is_forgotten_only_when_the_tread_runs_on_past_it() -> None:
+    """Sighted in 5 frames, a wall is a landmark: 40 frames that do not find it but whose tread
+    edge ends at its plane (close by, its upper part out of view) leave it a wall. Frames that
+    measure the tread 10 cm past the plane contradict it: it goes."""
+    est = StaircaseEstimator(PerceptionConfig())
+    for _ in range(WALL_LANDMARK_SIGHTINGS):
+        est.update(_frame(-0.55, True))
+    for edge in (-0.55, -0.53, math.nan):
+        for _ in range(40):
+            st = est.update(_missed(edge))
+        assert st.wall_right, f"a wall forgotten after 40 frames that found its tread edge at {edge}"
+    for _ in range(20):
+        st = est.update(_missed(-0.55 - WALL_CONTRADICT_M - 0.05))
+    assert not st.wall_right
