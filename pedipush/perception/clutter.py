@@ -73,17 +73,25 @@ def robot_distance(points: FloatArray, robot: npt.ArrayLike | None) -> FloatArra
 
 #: thinner clusters along a wall are remnants of it (objects are ≥ 10 cm)
 WALL_SLIVER_M = 0.06
+#: a cluster laterally thinner than WALL_SLIVER_M that runs farther than this along the stairs is
+#: a piece of a wall wherever it stands (an object rests on one tread, ≤ 0.35 m deep, and a view
+#: of its side face also shows its front): a wall the estimate does not know (yet), or one past
+#: the first riser, where the tread columns do not reach
+WALL_SLAB_LENGTH_M = 0.4
 
 
 def behind_wall(box: OrientedBox, stair: Staircase | None, step_index: int, margin_m: float = 0.01) -> bool:
-    """A remnant of a wall rather than an object: the box's centre lies past a walled side's
+    """A remnant of a wall rather than an object: a slab (thin and long along the stairs, see
+    WALL_SLAB_LENGTH_M) anywhere, or the box's centre lies past a walled side's
     plane (within ``margin_m`` of it; nothing stands in or behind a wall), or the box is a
     sliver (laterally thinner than WALL_SLIVER_M) along the wall (its far side within 2
     ``margin_m`` of the plane: the wall-tread corner, where neither plane claims the points)."""
+    half = float(box.size[1]) / 2
+    if 2 * half < WALL_SLIVER_M and float(box.size[0]) > WALL_SLAB_LENGTH_M:
+        return True
     if stair is None or step_index < 1 or not (stair.wall_left or stair.wall_right):
         return False
     y = float(stair.to_stair(box.center[None, :])[0, 1])
-    half = float(box.size[1]) / 2
     lo, hi = stair.lateral_extent(step_index)
     thin = 2 * half < WALL_SLIVER_M
     left = stair.wall_left and (y > hi - margin_m or (thin and y + half > hi - 2 * margin_m))

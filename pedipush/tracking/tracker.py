@@ -59,6 +59,17 @@ MERGED_EXTENT_PCT = (0.5, 99.5)
 HEIGHT_GROWTH_TOL_M = 0.04
 #: a height-bounded view keeps at least this many points, else it is used as it came
 MIN_BOUNDED_POINTS = 20
+#: once pushed, an object is as big as it was when its first push began: its model box may grow
+#: this much past that footprint (stair x and y), and a view this much past its predicted box on a
+#: side, before the excess is foreign (m). A can pushed against a box is one cluster with it: kept
+#: whole, the box's model grew over both (0.21 → 0.51 m) and the can was never seen again
+GROWTH_TOL_M = 0.05
+#: ... and such a view is cut this far past the predicted box (m): the prediction's error allowance,
+#: less than the gap-free reach of a neighbour pressed against it
+GROWN_CUT_MARGIN_M = 0.02
+#: the excess of a grown view is a detection of its own when it is this wide at least, across and
+#: along (m; objects are ≥ 12 cm): else a sliver, dropped
+MIN_PART_SIZE_M = 0.08
 #: a view's box deeper (stair x) than its own points by more than this was completed behind a
 #: hidden top: perception guessed its depth from its lateral size (m)
 COMPLETED_DEPTH_TOL_M = 0.01
@@ -129,6 +140,7 @@ class _Track:
     height_m: float | None = None  # tallest view before any push (what confident views showed)
     depth_m: float | None = None  # deepest view (stair x) that saw the top face, not a completed guess
     pushed: bool = False
+    footprint_m: FloatArray | None = None  # model box (along, lateral) when the first push began
 
 
 @dataclass(frozen=True)
@@ -300,7 +312,7 @@ class Tracker:
         for t in tracks:
             t.filter.predict()
         targets = [o.predicted_box or o.box for o in objs]
-        detections = self._split_merged(detections, targets)
+        detections = self._split_grown(self._split_merged(detections, targets), tracks, targets)
         gates = [
             GateTarget(t.filter.mean, t.filter.covariance)
             if self.cfg.gate_enabled and (t.pending is not None or t.push is not None)
@@ -357,6 +369,88 @@ class Tracker:
                 out.append(Detection(box, pts))  # its primitives were the merged box's: the object keeps its own
         return out
 
+    def _split_grown(
+        self, detections: Sequence[Detection], tracks: Sequence[_Track], targets: Sequence[OrientedBox]
+    ) -> list[Detection]:
+        """A view of one tracked object that reaches more than GROWTH_TOL_M past its box holds a
+        neighbour too: an object pushed against it, or one the tracker lost. The object keeps
+        the points within GROWN_CUT_MARGIN_M of its box; the rest is a detection of its own (it
+        may match the neighbour, or be a new object) or, a sliver, dropped. Before the object's
+        first push a view past its box may show faces not seen before: it is cut only when most
+        of the points past it lie in another tracked object's box."""
+        s = self._stairs()
+        rects = [_rect(b, s) for b in targets]
+        grow = np.array([-GROWTH_TOL_M, -GROWTH_TOL_M, GROWTH_TOL_M, GROWTH_TOL_M])
+        out: list[Detection] = []
+        for det in detections:
+            outer = _rect(det.box, s)
+            owners = [i for i, t in enumerate(tracks) if t.push is None and _cover(rects[i], outer) >= MERGED_COVER]
+            if len(owners) != 1:
+                out.append(det)
+                continue
+            o = owners[0]
+            g = rects[o] + grow
+            if outer[0] >= g[0] and outer[1] >= g[1] and outer[2] <= g[2] and outer[3] <= g[3]:
+                out.append(det)
+                continue
+            xy = det.points[:, :2] if s is None else s.to_stair(det.points)[:, :2]
+            inside = _rect_distance(xy, rects[o]) <= GROWN_CUT_MARGIN_M
+            if int(inside.sum()) < MIN_BOUNDED_POINTS:
+                out.append(det)
+                continue
+            rest = det.points[~inside]
+            if not tracks[o].pushed:
+                others = [rects[k] for k in range(len(rects)) if k != o]
+                near = (
+                    np.min([_rect_distance(xy[~inside], r) for r in others], axis=0) <= GROWN_CUT_MARGIN_M
+                    if others
+                    else np.zeros(len(rest), dtype=bool)
+                )
+                if not len(rest) or near.mean() < 0.5:
+                    out.append(det)
+                    continue
+            own, _, _ = stair_aligned_box(det.points[inside], s, self.world.ground_z, yaw=det.box.yaw)
+            out.append(Detection(own, det.points[inside], det.static, det.reason))
+            part = stair_aligned_box(rest, s, self.world.ground_z, yaw=det.box.yaw)[0] if len(rest) else None
+            big = part is not None and len(rest) >= MIN_SPLIT_POINTS and float(part.size[:2].min()) >= MIN_PART_SIZE_M
+            log.debug(
+                "view %s of object %s cut to it: %d points past it %s",
+                np.round(det.box.size, 2).tolist(),
+                np.round(targets[o].size, 2).tolist(),
+                len(rest),
+                "kept as a detection of their own" if big else "dropped",
+            )
+            if big and part is not None:
+                out.append(Detection(part, rest))
+        return out
+
+    def _footprint_bounded(
+        self, t: _Track, box: OrientedBox, view: OrientedBox, cloud: FloatArray
+    ) -> tuple[OrientedBox, FloatArray]:
+        """A pushed object's model box (a union of its views and its merged cloud) that has grown
+        more than GROWTH_TOL_M past the footprint it had when its first push began gives way to
+        this view, itself cut to that footprint plus GROWTH_TOL_M (its front face, towards the
+        robot, and its lateral middle stay), and the merged points outside it are shed:
+        misregistered views smear the merged cloud, and a union keeps every smear for good."""
+        if t.footprint_m is None:
+            return box, cloud
+        cap = t.footprint_m + GROWTH_TOL_M
+        if not (box.size[:2] > cap).any():
+            return box, cloud
+        size = np.array([min(view.size[0], cap[0]), min(view.size[1], cap[1]), view.size[2]])
+        axis = np.array([np.cos(view.yaw), np.sin(view.yaw), 0.0])
+        bounded = OrientedBox(view.center - axis * (view.size[0] - size[0]) / 2, size, view.yaw)
+        keep = bounded.contains(cloud, margin_m=GROWN_CUT_MARGIN_M) if len(cloud) else np.zeros(0, dtype=bool)
+        log.debug(
+            "model box %s past its footprint %s: the view %s stands, cut to %s, %d merged points shed",
+            np.round(box.size[:2], 2).tolist(),
+            np.round(t.footprint_m, 2).tolist(),
+            np.round(view.size[:2], 2).tolist(),
+            np.round(size[:2], 2).tolist(),
+            int((~keep).sum()),
+        )
+        return bounded, cloud[keep] if int(keep.sum()) >= MIN_BOUNDED_POINTS else cloud
+
     def _visual_update(
         self, obj: TrackedObject, t: _Track, target: OrientedBox, det: Detection, how: str, stamp_s: float, rep: _Report
     ) -> None:
@@ -374,7 +468,8 @@ class Tracker:
             merged, _, _ = stair_aligned_box(
                 merge.cloud, self._stairs(), self.world.ground_z, yaw=det.box.yaw, extent_pct=MERGED_EXTENT_PCT
             )
-            box = union_box(merged, det.box)
+            box, cloud = self._footprint_bounded(t, union_box(merged, det.box), det.box, merge.cloud)
+            merge = replace(merge, cloud=cloud)
         else:
             rep.rejected.append(obj.id)
             if t.pending is None and _fragment(det.box, obj.box):
@@ -593,6 +688,8 @@ class Tracker:
         if obj.movability is Movability.STATIC:
             raise ValueError(f"object {object_id} is static ({obj.movability_reason}); no push")
         t = self._track(obj)
+        if not t.pushed:
+            t.footprint_m = np.array((obj.predicted_box or obj.box).size[:2], dtype=np.float64)
         t.pushed = True
         t.push = self.predictor.begin(obj.predicted_box or obj.box, primitive)
         t.pending, t.reobserve, t.missed = None, None, 0

@@ -209,6 +209,17 @@ def test_cluster_behind_a_wall_is_not_an_object() -> None:
     assert not behind_wall(sliver, staircase(yaw=0.0, width=1.1), 1)  # an open side has no wall
 
 
+def test_a_wall_slab_is_never_an_object() -> None:
+    """A cluster 3.6 cm thin, 1.1 m along the stairs and 0.85 m tall (gen-200-0011: a wall the
+    estimate did not know yet) is a piece of a wall, walls known or not; a thin cluster one tread
+    deep (an object's side face) on an open side is not."""
+    st = staircase(yaw=0.0, width=1.1)
+    slab = OrientedBox(st.to_odom([[0.4, 0.57, 0.5]])[0], np.array([1.126, 0.036, 0.848]), st.yaw)
+    assert behind_wall(slab, st, 1) and behind_wall(slab, None, 0)
+    face = OrientedBox(st.to_odom([[0.15, 0.3, 0.3]])[0], np.array([0.29, 0.04, 0.2]), st.yaw)
+    assert not behind_wall(face, st, 1)
+
+
 def test_wall_points_left_by_the_labeller_do_not_join_an_object_at_the_wall() -> None:
     """A can pressed against the left wall, with a strip of the wall's own points above it (the
     wall plane estimate 2 cm off in this frame): the object keeps its own height."""

@@ -203,3 +203,81 @@ def test_a_pushed_object_does_not_grow_with_a_wall_behind_it() -> None:
     tr.update([grown], 1.0, pose)
     box = w.get(obj.id).box
     assert box.size[2] < h0 + 0.05 and abs(box.center[2] - b0.center[2]) < 0.03
+
+
+def _pushed(w: object, tr: Tracker, pose: np.ndarray, b0: object, push_m: float) -> tuple[int, object]:
+    """Track ``b0`` from three views, push it right by ``push_m`` (foot contact all the way)."""
+    for k in range(3):
+        tr.update([detect(b0, pose, seed=k)], 0.1 * k, pose)
+    (obj,) = w.objects()  # type: ignore[attr-defined]
+    prim = primitive(b0, PushDirection.RIGHT, LENGTH)
+    tr.begin_push(obj.id, prim)
+    for d in np.linspace(0.02, push_m, 10):
+        tr.contact(obj.id, foot_at(prim, float(d)))
+    tr.end_push(obj.id)
+    return obj.id, b0.translated(prim.direction_vec * push_m)  # type: ignore[attr-defined]
+
+
+def test_a_pushed_object_seen_in_one_cluster_with_its_neighbour_keeps_its_size() -> None:
+    """gen-100-0047: a box pushed against a can the tracker had lost was seen in one cluster with
+    it; kept whole, the box's model grew over both (0.21 → 0.51 m) and the can was never found
+    again. The view is cut to the pushed box (within 5 cm of its prediction); the can's points
+    are a detection of their own: a new object where the can stands."""
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    pose = sensor_pose()
+    oid, moved = _pushed(w, tr, pose, box_at(0.0), 0.2)
+    can = box_at(float(STAIRS.to_stair(moved.center[None, :])[0, 1]) - 0.21)  # 1 cm beside it
+    pts = np.vstack([detect(moved, pose, seed=5).points, detect(can, pose, seed=6).points])
+    both = Detection(stair_aligned_box(pts, STAIRS)[0], pts)
+    assert both.box.size[1] > 0.4  # one cluster, as DBSCAN hands the two over
+    tr.update([both], 1.0, pose)
+    box = w.get(oid).box
+    assert abs(box.size[1] - moved.size[1]) < 0.03 and np.linalg.norm(box.center - moved.center) < 0.03
+    others = [o for o in w.objects() if o.id != oid]
+    assert len(others) == 1 and np.linalg.norm(others[0].box.center[:2] - can.center[:2]) < 0.03
+
+
+def test_a_pushed_object_does_not_grow_by_small_steps() -> None:
+    """A pushed can grew from 0.14 to 0.28 m along the stairs by small steps (gen-200-0016): each
+    view a little past the model (smeared, misregistered points), the model their union. Here
+    each view carries a tail 2 cm past the model's back: past its footprint at the push's start
+    plus 5 cm, the model gives way to the view, cut to that size."""
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    pose = sensor_pose()
+    oid, moved = _pushed(w, tr, pose, box_at(0.0), 0.2)
+    footprint = w.get(oid).predicted_box.size[:2]  # type: ignore[union-attr]
+    rng = np.random.default_rng(4)
+    sizes = []
+    for k in range(12):
+        model = w.get(oid).predicted_box or w.get(oid).box
+        pts = detect(moved, pose, seed=20 + k).points
+        back = model.center + np.array([model.size[0] / 2 + 0.02, 0.0, 0.0])
+        tail = back + rng.uniform(-0.01, 0.01, (40, 3)) * np.array([1.0, 8.0, 8.0])
+        view = np.vstack([pts, tail])
+        tr.update([Detection(stair_aligned_box(view, STAIRS)[0], view)], 1.0 + 0.1 * k, pose)
+        sizes.append(float(w.get(oid).box.size[0]))
+    assert max(sizes) > footprint[0] + 0.03  # it did creep
+    assert (w.get(oid).box.size[:2] <= footprint + 0.05 + 1e-6).all(), sizes
+
+
+def test_a_view_over_an_object_and_part_of_its_neighbour_is_split_before_any_push() -> None:
+    """gen-200-0057: a can pushed beside a box, both tracked; a view holds the box and the near
+    part of the can (too little of it for the merged-clusters split): the box keeps its size,
+    the can's part goes to the can. A view past an object with no other object there is a face
+    not seen before, and the model takes it."""
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    pose = sensor_pose()
+    box, can = box_at(0.0), box_at(-0.21)
+    for k in range(2):
+        tr.update([detect(box, pose, seed=k), detect(can, pose, seed=10 + k)], 0.1 * k, pose)
+    ids = {round(float(STAIRS.to_stair(o.box.center[None, :])[0, 1]), 1): o.id for o in w.objects()}
+    box_id, can_id = ids[0.0], ids[-0.2]
+    can_pts = detect(can, pose, seed=30).points
+    part = can_pts[STAIRS.to_stair(can_pts)[:, 1] > -0.21 + 0.01]  # the can's half nearest the box
+    pts = np.vstack([detect(box, pose, seed=31).points, part])
+    tr.update([Detection(stair_aligned_box(pts, STAIRS)[0], pts)], 0.3, pose)
+    assert abs(w.get(box_id).box.size[1] - box.size[1]) < 0.03
+    assert len(w.objects()) == 2 and np.linalg.norm(w.get(can_id).box.center[:2] - can.center[:2]) < 0.05
