@@ -39,7 +39,10 @@ ROBOT_GEOM_GROUP = 1  # spot.xml puts every robot geom in group 1; terrain rays 
 EDGE_MARGIN_M = 0.06  # foot centre at least this far (along the walk) from a height step
 FLAT_TOL_M = 0.005
 SHIFTS_M = (0.0, 0.03, -0.03, 0.06, -0.06, 0.09, -0.09, 0.12, -0.12)
-MAX_PITCH_RAD = 0.45
+#: the body pitches with the terrain up to this (34°): on 37–41° stairs (generated rises up to 0.22 m on
+#: 0.25 m runs) the hind feet may stand three treads below the front ones, and a 26° cap left a hind
+#: leg 8.7 cm short of its tread
+MAX_PITCH_RAD = 0.6
 MAX_SPEED_M_S = 0.5  # Spot's local planner's default speed cap for short moves
 ACCEL_M_S2 = 0.5
 YAW_ACCEL_RAD_S2 = 1.0

@@ -32,7 +32,7 @@ from pedipush.world import MovablePrimitive, PushDirection, Staircase
 from pedipush.world.geometry import FloatArray, OrientedBox, box_iou
 
 #: Spot pitches its body with the stairs; the stance prediction caps it like the walker does
-STANCE_MAX_PITCH_RAD = 0.45
+STANCE_MAX_PITCH_RAD = 0.6
 #: half the robot's lateral extent in the standing pose (outer faces of the legs and feet)
 ROBOT_HALF_WIDTH_M = 0.21
 #: lateral room kept between the legs and a wall (the tripod shifts and yaws the body a little)

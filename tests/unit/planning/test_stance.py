@@ -116,3 +116,12 @@ def test_stances_keep_the_legs_off_the_walls() -> None:
     x0 = float(s.origin[0])
     assert free(BodyPose(x0 - 0.55, -0.47, 0.0, 0.46))
     assert not free(BodyPose(x0 - 0.17, -0.47, 0.0, 0.46))
+
+
+def test_the_stance_model_caps_the_body_pitch_as_the_walker_does() -> None:
+    """The stance prediction mirrors how the sim's walker (Spot's locomotion stand-in) stands on
+    stairs: the same pitch cap."""
+    from pedipush.planning.stance import STANCE_MAX_PITCH_RAD
+    from sim_backend.locomotion import MAX_PITCH_RAD
+
+    assert STANCE_MAX_PITCH_RAD == MAX_PITCH_RAD

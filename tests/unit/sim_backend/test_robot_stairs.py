@@ -114,12 +114,24 @@ def test_walk_times_out() -> None:
     assert status.distance_to_goal_m > 2.0
 
 
-def test_walk_up_the_whole_staircase_to_the_landing() -> None:
+@pytest.mark.parametrize(
+    "rise_m, run_m, steps, yaw", [(None, None, None, 0.0), (0.21, 0.279, 9, -0.03), (0.21, 0.279, 9, 0.03)]
+)
+def test_walk_up_the_whole_staircase_to_the_landing(
+    rise_m: float | None, run_m: float | None, steps: int | None, yaw: float
+) -> None:
+    """Up to the landing: the default staircase, and a 37° one of 9 steps walked 2° off its axis
+    (gen-200-0025): the hind feet land on the ground and on tread 1, the front ones three treads
+    higher, and with the body's pitch capped at 26° (0.45 rad) a hind leg could not reach (8.7 cm
+    short; 4 of the 5 development layouts steeper than 37° failed their climb so)."""
     scene = load_scene(DEFAULT_SCENE).model_copy(update={"objects": []})
+    if rise_m is not None:
+        stairs = scene.staircase.model_copy(update={"rise_m": rise_m, "run_m": run_m, "steps": steps})
+        scene = scene.model_copy(update={"staircase": stairs})
     robot, clock = scene_robot(scene)
     st = scene.staircase
-    walk(robot, clock, WalkGoal(st.origin[0] + st.steps * st.run_m + 0.4, 0.0, 0.0, timeout_s=60.0))
-    assert robot.walk_status().state is WalkState.DONE
+    walk(robot, clock, WalkGoal(st.origin[0] + st.steps * st.run_m + 0.4, 0.0, yaw, timeout_s=60.0))
+    assert robot.walk_status().state is WalkState.DONE, robot.walk_status()
     z0 = float(robot.data.qpos[2])
     clock.sleep_until(clock.now_s() + 5.0)
     landing_z = st.steps * st.rise_m
