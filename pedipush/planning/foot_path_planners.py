@@ -76,7 +76,7 @@ class ExecutorSegmentPlanner:
                 pushed_m,
                 foothold_free=pw.foothold_free(cfg),
                 d_max_m=target_m,
-                body_free=body_clear_of(obstacles, pw.staircase),
+                body_free=body_clear_of(obstacles, pw.staircase, pw.ground_z),
             )
             plan = planner.plan(pw, object_id, primitive, seg.body, leg=seg.leg, d0_m=pushed_m, d_max_m=target_m)
         except (PlanningError, ValueError) as e:

@@ -248,6 +248,16 @@ def standing_feet(body: BodyPose, stairs: Staircase | None) -> FloatArray:
     return np.column_stack([f[:, :2], f[:, 2] + FOOT_RADIUS_M])
 
 
+def _on_terrain(stairs: Staircase | None, xy: FloatArray, yaw: float, ground_z: float) -> tuple[FloatArray, FloatArray]:
+    """(height, pitch) (B,) of bodies standing at (x, y) (B, 2) with every foot on its foothold:
+    standing height over the mean foot height, pitched with the terrain between the front and
+    the hind feet (how Spot, and the sim's walker, stand on stairs)."""
+    z = footholds(stairs, _feet_flat(xy, yaw).reshape(-1, 2), yaw, ground_z)[:, 2].reshape(-1, 4)
+    front, hind = z[:, :2].mean(axis=1), z[:, 2:].mean(axis=1)
+    pitch = np.clip(-np.arctan2(front - hind, 2 * HIP_X), -STANCE_MAX_PITCH_RAD, STANCE_MAX_PITCH_RAD)
+    return z.mean(axis=1) + standing_height(), pitch
+
+
 def stance_poses(
     stairs: Staircase | None, xy: npt.ArrayLike, yaw: float, ground_z: float, cfg: PlanningConfig
 ) -> list[BodyPose]:
@@ -261,10 +271,7 @@ def stance_poses(
         return [
             BodyPose(float(x), float(y), yaw, float(h) + standing_height()) for (x, y), h in zip(xy, z, strict=True)
         ]
-    z = footholds(stairs, _feet_flat(xy, yaw).reshape(-1, 2), yaw, ground_z)[:, 2].reshape(-1, 4)
-    front, hind = z[:, :2].mean(axis=1), z[:, 2:].mean(axis=1)
-    pitch = np.clip(-np.arctan2(front - hind, 2 * HIP_X), -STANCE_MAX_PITCH_RAD, STANCE_MAX_PITCH_RAD)
-    height = z.mean(axis=1) + standing_height()
+    height, pitch = _on_terrain(stairs, xy, yaw, ground_z)
     return [
         BodyPose(float(x), float(y), yaw, float(h), float(p)) for (x, y), h, p in zip(xy, height, pitch, strict=True)
     ]
@@ -378,13 +385,40 @@ BODY_SIZE_M = (0.84, 0.24, 0.18)
 BODY_CLEARANCE_M = 0.04
 #: a standing foot keeps this much (m) beyond its radius from every object box
 FOOT_OBJECT_CLEARANCE_M = 0.02
+#: the body is checked as this many boxes along its length (each at its height on the pitched body)
+BODY_PIECES = 3
+#: the walk into a stance is checked every this far (m) back along the stairs, to this far in
+#: front of the first riser (the executor's approach line: stance changes move sideways there)
+STEP_IN_SAMPLE_M = 0.05
+STEP_IN_FROM_M = 0.65
 
 
-def body_clear_of(boxes: Sequence[OrientedBox], stairs: Staircase | None = None) -> Callable[[BodyPose], bool]:
-    """Test for a stance: the body box (grown by BODY_CLEARANCE_M) intersects none of ``boxes``,
-    no foot of the four stands in or on one (where the walker puts it, :func:`standing_feet`,
-    FOOT_OBJECT_CLEARANCE_M clear), and with ``stairs`` the legs keep WALL_CLEARANCE_M from the
-    staircase's walls."""
+def _body_boxes(xy: FloatArray, yaw: float, height: FloatArray, pitch: FloatArray) -> list[OrientedBox]:
+    """The body of each pose (B) as BODY_PIECES boxes along it, grown by BODY_CLEARANCE_M, each
+    centred at its height on the pitched body and tall enough to hold its slope."""
+    length, width, tall = (np.array(BODY_SIZE_M) + 2 * BODY_CLEARANCE_M).tolist()
+    piece = length / BODY_PIECES
+    fwd = np.array([math.cos(yaw), math.sin(yaw)])
+    out = []
+    for (x, y), h, p in zip(xy, height, pitch, strict=True):
+        slope = -math.tan(float(p))  # pitch < 0: the nose up
+        for k in range(BODY_PIECES):
+            off = (k + 0.5) * piece - length / 2
+            c = np.array([x + off * fwd[0], y + off * fwd[1], float(h) + off * slope])
+            out.append(OrientedBox(c, np.array([piece, width, tall + abs(slope) * piece]), yaw))
+    return out
+
+
+def body_clear_of(
+    boxes: Sequence[OrientedBox], stairs: Staircase | None = None, ground_z: float = 0.0
+) -> Callable[[BodyPose], bool]:
+    """Test for a stance: the body intersects none of ``boxes`` (grown by BODY_CLEARANCE_M), where
+    the walker holds it (:func:`_on_terrain`: a body over the front feet's support stands 11–20 cm
+    too high where the hind feet are a tread lower), neither at the stance nor on the walk into it
+    along the stairs from STEP_IN_FROM_M in front of the first riser (the body's nose sweeps over
+    the lower treads: it met a 0.29 m can on tread 1 on the way to a stance that cleared it); no
+    foot of the four stands in or on one (:func:`standing_feet`, FOOT_OBJECT_CLEARANCE_M clear);
+    and with ``stairs`` the legs keep WALL_CLEARANCE_M from the staircase's walls."""
     size = np.array(BODY_SIZE_M) + 2 * BODY_CLEARANCE_M
 
     def free(body: BodyPose) -> bool:
@@ -397,8 +431,14 @@ def body_clear_of(boxes: Sequence[OrientedBox], stairs: Staircase | None = None)
             alongside = x + size[0] / 2 > 0.0
             if alongside and ((stairs.wall_left and y > room) or (stairs.wall_right and y < -room)):
                 return False
-        mine = OrientedBox(np.array([body.x, body.y, body.z]), size, body.yaw)
-        if any(box_iou(mine, b) > 0.0 for b in boxes):
+        xy = np.array([[body.x, body.y]])
+        if stairs is not None:
+            x0 = float(stairs.to_stair([[body.x, body.y, 0.0]])[0, 0])
+            back = np.arange(0.0, max(x0 + STEP_IN_FROM_M, 0.0), STEP_IN_SAMPLE_M)
+            u = np.array([math.cos(stairs.yaw), math.sin(stairs.yaw)])
+            xy = np.array([body.x, body.y]) - back[:, None] * u if len(back) else xy
+        height, pitch = _on_terrain(stairs, xy, body.yaw, ground_z)
+        if any(box_iou(mine, b) > 0.0 for mine in _body_boxes(xy, body.yaw, height, pitch) for b in boxes):
             return False
         feet = standing_feet(body, stairs)
         return not any(b.contains(feet, FOOT_RADIUS_M + FOOT_OBJECT_CLEARANCE_M).any() for b in boxes)

@@ -30,7 +30,7 @@ from pedipush.planning.stance import (
     shank_margin,
     stance_pose,
 )
-from pedipush.world import PushDirection, Staircase
+from pedipush.world import OrientedBox, PushDirection, Staircase
 
 CFG = PlanningConfig(stance_on_terrain=True)
 
@@ -116,6 +116,25 @@ def test_stances_keep_the_legs_off_the_walls() -> None:
     x0 = float(s.origin[0])
     assert free(BodyPose(x0 - 0.55, -0.47, 0.0, 0.46))
     assert not free(BodyPose(x0 - 0.17, -0.47, 0.0, 0.46))
+
+
+def _can_on_tread_1(s: Staircase, x_stair: float, height_m: float) -> OrientedBox:
+    c = s.to_odom([[x_stair, 0.0, s.rise_m + height_m / 2]])[0]
+    return OrientedBox(c, np.array([0.16, 0.16, height_m]), s.yaw)
+
+
+def test_a_stance_whose_walk_in_sweeps_the_body_through_an_object_is_not_free() -> None:
+    """gen-200-0054: a stance 12 cm past the first riser, a 0.29 m can on tread 1 under the body's
+    front. Standing there, the body is high enough over it; on the walk in, with the hind feet
+    still on the ground, the body's nose is 0.46 m up and met the can's top (0.50 m). A 0.10 m
+    can under the same stance is clear all the way; so is the tall can for a stance that stays in
+    front of the stairs."""
+    s = steep()
+    x0 = float(s.origin[0])
+    stance = BodyPose(x0 + 0.12, 0.0, 0.0, 0.8)
+    assert not body_clear_of([_can_on_tread_1(s, 0.18, 0.29)], s)(stance)
+    assert body_clear_of([_can_on_tread_1(s, 0.18, 0.10)], s)(stance)
+    assert body_clear_of([_can_on_tread_1(s, 0.18, 0.29)], s)(BodyPose(x0 - 0.6, 0.0, 0.0, 0.5))
 
 
 def test_the_stance_model_caps_the_body_pitch_as_the_walker_does() -> None:
