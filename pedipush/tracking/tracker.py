@@ -59,13 +59,13 @@ MERGED_EXTENT_PCT = (0.5, 99.5)
 HEIGHT_GROWTH_TOL_M = 0.04
 #: a height-bounded view keeps at least this many points, else it is used as it came
 MIN_BOUNDED_POINTS = 20
-#: once pushed, an object is as big as it was when its first push began: its model box may grow
-#: this much past that footprint (stair x and y), and a view this much past its predicted box on a
-#: side, before the excess is foreign (m). A can pushed against a box is one cluster with it: kept
+#: once pushed, an object is as big as it was when its first push began: its model box and its
+#: views may be this much longer (stair x and y) than that footprint before the excess is foreign
+#: (m). A can pushed against a box is one cluster with it: kept
 #: whole, the box's model grew over both (0.21 → 0.51 m) and the can was never seen again
 GROWTH_TOL_M = 0.05
-#: ... and such a view is cut this far past the predicted box (m): the prediction's error allowance,
-#: less than the gap-free reach of a neighbour pressed against it
+#: ... and such a view is cut to that footprint, or the box, plus this (m): less than the reach of
+#: a neighbour pressed against it
 GROWN_CUT_MARGIN_M = 0.02
 #: the excess of a grown view is a detection of its own when it is this wide at least, across and
 #: along (m; objects are ≥ 12 cm): else a sliver, dropped
@@ -126,6 +126,45 @@ def _rect_distance(xy: FloatArray, rect: FloatArray) -> FloatArray:
     dx = np.maximum(np.maximum(rect[0] - xy[:, 0], xy[:, 0] - rect[2]), 0.0)
     dy = np.maximum(np.maximum(rect[1] - xy[:, 1], xy[:, 1] - rect[3]), 0.0)
     return np.asarray(np.hypot(dx, dy))
+
+
+def _densest_window(
+    xy: FloatArray, outer: FloatArray, rect: FloatArray, size: FloatArray, tol_m: float
+) -> npt.NDArray[np.bool_] | None:
+    """Mask of the points (stair frame, (N, 2)) in the window of ``size`` (along, across) that
+    holds the most of them, on each axis where the view (``outer``) is more than ``tol_m`` longer
+    than ``size``; among windows holding as many (within 5 %), the one nearest the tracked box
+    ``rect``. None when no axis is that long."""
+    keep = np.ones(len(xy), dtype=bool)
+    cut = False
+    for ax in (0, 1):
+        if outer[ax + 2] - outer[ax] <= size[ax] + tol_m:
+            continue
+        cut = True
+        v = np.sort(xy[:, ax])
+        counts = np.searchsorted(v, v + size[ax], side="right") - np.arange(len(v))
+        good = np.flatnonzero(counts >= 0.95 * counts.max())
+        want = (rect[ax] + rect[ax + 2]) / 2 - size[ax] / 2
+        lo = float(v[good[np.argmin(np.abs(v[good] - want))]])
+        keep &= (xy[:, ax] >= lo) & (xy[:, ax] <= lo + size[ax])
+    return keep if cut else None
+
+
+def _beside_another(
+    xy: FloatArray, outer: FloatArray, rects: Sequence[FloatArray], o: int
+) -> npt.NDArray[np.bool_] | None:
+    """Mask of the points within GROWN_CUT_MARGIN_M of tracked box ``rects[o]`` when the view
+    (``outer``) reaches more than GROWTH_TOL_M past it and most of the points past it lie in
+    another tracked box (within GROWN_CUT_MARGIN_M); else None."""
+    g = rects[o] + np.array([-GROWTH_TOL_M, -GROWTH_TOL_M, GROWTH_TOL_M, GROWTH_TOL_M])
+    if outer[0] >= g[0] and outer[1] >= g[1] and outer[2] <= g[2] and outer[3] <= g[3]:
+        return None
+    inside = _rect_distance(xy, rects[o]) <= GROWN_CUT_MARGIN_M
+    others = [r for k, r in enumerate(rects) if k != o]
+    if not others or inside.all():
+        return None
+    near = np.min([_rect_distance(xy[~inside], r) for r in others], axis=0) <= GROWN_CUT_MARGIN_M
+    return inside if near.mean() >= 0.5 else None
 
 
 @dataclass
@@ -372,15 +411,17 @@ class Tracker:
     def _split_grown(
         self, detections: Sequence[Detection], tracks: Sequence[_Track], targets: Sequence[OrientedBox]
     ) -> list[Detection]:
-        """A view of one tracked object that reaches more than GROWTH_TOL_M past its box holds a
-        neighbour too: an object pushed against it, or one the tracker lost. The object keeps
-        the points within GROWN_CUT_MARGIN_M of its box; the rest is a detection of its own (it
-        may match the neighbour, or be a new object) or, a sliver, dropped. Before the object's
-        first push a view past its box may show faces not seen before: it is cut only when most
-        of the points past it lie in another tracked object's box."""
+        """A view of one tracked object that holds a neighbour too (an object pushed against it,
+        or one the tracker lost) is cut to the object; the rest is a detection of its own (it may
+        match the neighbour, or be a new object) or, a sliver, dropped. A pushed object's view
+        holds a neighbour when it is more than GROWTH_TOL_M larger (stair x or y) than the object
+        was when its first push began; it keeps the points in the window of that size (plus
+        GROWN_CUT_MARGIN_M) that holds the most of them, wherever the prediction put the object.
+        Before any push, a view past the object's box may show faces not seen before: it is cut
+        to the box (plus GROWN_CUT_MARGIN_M) only when most of the points past it lie in another
+        tracked object's box."""
         s = self._stairs()
         rects = [_rect(b, s) for b in targets]
-        grow = np.array([-GROWTH_TOL_M, -GROWTH_TOL_M, GROWTH_TOL_M, GROWTH_TOL_M])
         out: list[Detection] = []
         for det in detections:
             outer = _rect(det.box, s)
@@ -388,27 +429,16 @@ class Tracker:
             if len(owners) != 1:
                 out.append(det)
                 continue
-            o = owners[0]
-            g = rects[o] + grow
-            if outer[0] >= g[0] and outer[1] >= g[1] and outer[2] <= g[2] and outer[3] <= g[3]:
-                out.append(det)
-                continue
+            o, t = owners[0], tracks[owners[0]]
             xy = det.points[:, :2] if s is None else s.to_stair(det.points)[:, :2]
-            inside = _rect_distance(xy, rects[o]) <= GROWN_CUT_MARGIN_M
-            if int(inside.sum()) < MIN_BOUNDED_POINTS:
+            if t.pushed and t.footprint_m is not None:
+                inside = _densest_window(xy, outer, rects[o], t.footprint_m + GROWN_CUT_MARGIN_M, GROWTH_TOL_M)
+            else:
+                inside = _beside_another(xy, outer, rects, o)
+            if inside is None or int(inside.sum()) < MIN_BOUNDED_POINTS:
                 out.append(det)
                 continue
             rest = det.points[~inside]
-            if not tracks[o].pushed:
-                others = [rects[k] for k in range(len(rects)) if k != o]
-                near = (
-                    np.min([_rect_distance(xy[~inside], r) for r in others], axis=0) <= GROWN_CUT_MARGIN_M
-                    if others
-                    else np.zeros(len(rest), dtype=bool)
-                )
-                if not len(rest) or near.mean() < 0.5:
-                    out.append(det)
-                    continue
             own, _, _ = stair_aligned_box(det.points[inside], s, self.world.ground_z, yaw=det.box.yaw)
             out.append(Detection(own, det.points[inside], det.static, det.reason))
             part = stair_aligned_box(rest, s, self.world.ground_z, yaw=det.box.yaw)[0] if len(rest) else None
@@ -427,26 +457,39 @@ class Tracker:
     def _footprint_bounded(
         self, t: _Track, box: OrientedBox, view: OrientedBox, cloud: FloatArray
     ) -> tuple[OrientedBox, FloatArray]:
-        """A pushed object's model box (a union of its views and its merged cloud) that has grown
-        more than GROWTH_TOL_M past the footprint it had when its first push began gives way to
-        this view, itself cut to that footprint plus GROWTH_TOL_M (its front face, towards the
-        robot, and its lateral middle stay), and the merged points outside it are shed:
-        misregistered views smear the merged cloud, and a union keeps every smear for good."""
+        """A pushed object's model box (a union of its views and its merged cloud) longer (along
+        or across) than the footprint it had when its first push began plus GROWTH_TOL_M is cut
+        to that length on that axis: the window that holds this view, nearest the union's
+        middle (a view longer than it keeps its front, towards the robot). The merged points
+        outside are shed: misregistered views smear the merged cloud, and a union keeps every
+        smear for good."""
         if t.footprint_m is None:
             return box, cloud
         cap = t.footprint_m + GROWTH_TOL_M
         if not (box.size[:2] > cap).any():
             return box, cloud
-        size = np.array([min(view.size[0], cap[0]), min(view.size[1], cap[1]), view.size[2]])
-        axis = np.array([np.cos(view.yaw), np.sin(view.yaw), 0.0])
-        bounded = OrientedBox(view.center - axis * (view.size[0] - size[0]) / 2, size, view.yaw)
+        rot = rot2(box.yaw)
+        u_mid, v_mid = box.center[:2] @ rot, view.center[:2] @ rot  # box-frame (along, across)
+        mid = u_mid.copy()
+        size = box.size.copy()
+        for ax in (0, 1):
+            if box.size[ax] <= cap[ax]:
+                continue
+            half_v, half_c = view.size[ax] / 2, cap[ax] / 2
+            if view.size[ax] >= cap[ax]:
+                mid[ax] = v_mid[ax] - half_v + half_c if ax == 0 else v_mid[ax]
+            else:  # the window holds the view: its middle within half_c - half_v of the view's
+                mid[ax] = float(np.clip(u_mid[ax], v_mid[ax] - (half_c - half_v), v_mid[ax] + (half_c - half_v)))
+            size[ax] = cap[ax]
+        xy = rot @ mid
+        bounded = OrientedBox(np.array([xy[0], xy[1], box.center[2]]), size, box.yaw)
         keep = bounded.contains(cloud, margin_m=GROWN_CUT_MARGIN_M) if len(cloud) else np.zeros(0, dtype=bool)
         log.debug(
-            "model box %s past its footprint %s: the view %s stands, cut to %s, %d merged points shed",
+            "model box %s past its footprint %s: cut to %s around the view %s, %d merged points shed",
             np.round(box.size[:2], 2).tolist(),
             np.round(t.footprint_m, 2).tolist(),
-            np.round(view.size[:2], 2).tolist(),
             np.round(size[:2], 2).tolist(),
+            np.round(view.size[:2], 2).tolist(),
             int((~keep).sum()),
         )
         return bounded, cloud[keep] if int(keep.sum()) >= MIN_BOUNDED_POINTS else cloud

@@ -281,3 +281,16 @@ def test_a_view_over_an_object_and_part_of_its_neighbour_is_split_before_any_pus
     tr.update([Detection(stair_aligned_box(pts, STAIRS)[0], pts)], 0.3, pose)
     assert abs(w.get(box_id).box.size[1] - box.size[1]) < 0.03
     assert len(w.objects()) == 2 and np.linalg.norm(w.get(can_id).box.center[:2] - can.center[:2]) < 0.05
+
+
+def test_a_pushed_object_found_8_cm_past_its_prediction_is_not_cut_into_a_phantom() -> None:
+    """The object slid 8 cm farther than the foot pushed it: its view, as large as it was, is the
+    object (no piece of it becomes a new object, which closed a push's approach on the dev seeds)."""
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    pose = sensor_pose()
+    oid, predicted = _pushed(w, tr, pose, box_at(0.0), 0.2)
+    slid = box_at(float(STAIRS.to_stair(predicted.center[None, :])[0, 1]) - 0.08)
+    tr.update([detect(slid, pose, seed=7)], 1.0, pose)
+    assert len(w.objects()) == 1
+    assert np.linalg.norm(w.get(oid).box.center[:2] - slid.center[:2]) < 0.03
