@@ -410,7 +410,7 @@ def _body_boxes(xy: FloatArray, yaw: float, height: FloatArray, pitch: FloatArra
 
 
 def body_clear_of(
-    boxes: Sequence[OrientedBox], stairs: Staircase | None = None, ground_z: float = 0.0
+    boxes: Sequence[OrientedBox], stairs: Staircase | None = None, ground_z: float | None = None
 ) -> Callable[[BodyPose], bool]:
     """Test for a stance: the body intersects none of ``boxes`` (grown by BODY_CLEARANCE_M), where
     the walker holds it (:func:`_on_terrain`: a body over the front feet's support stands 11–20 cm
@@ -437,7 +437,7 @@ def body_clear_of(
             back = np.arange(0.0, max(x0 + STEP_IN_FROM_M, 0.0), STEP_IN_SAMPLE_M)
             u = np.array([math.cos(stairs.yaw), math.sin(stairs.yaw)])
             xy = np.array([body.x, body.y]) - back[:, None] * u if len(back) else xy
-        height, pitch = _on_terrain(stairs, xy, body.yaw, ground_z)
+        height, pitch = _on_terrain(stairs, xy, body.yaw, 0.0 if ground_z is None else ground_z)
         if any(box_iou(mine, b) > 0.0 for mine in _body_boxes(xy, body.yaw, height, pitch) for b in boxes):
             return False
         feet = standing_feet(body, stairs)
