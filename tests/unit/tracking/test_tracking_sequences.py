@@ -10,7 +10,7 @@ from pedipush.perception.boxes import stair_aligned_box
 from pedipush.tracking.detection import Detection
 from pedipush.tracking.settings import TrackingConfig
 from pedipush.tracking.tracker import Tracker
-from pedipush.world import ObjectStatus, PrimitiveEnd, PushDirection
+from pedipush.world import ObjectStatus, OrientedBox, PrimitiveEnd, PushDirection
 
 LENGTH = 0.45  # tread 1 is 1.1 m wide: a 0.2 m box at the centre reaches the open edge after 0.45 m
 
@@ -281,6 +281,10 @@ def test_a_view_over_an_object_and_part_of_its_neighbour_is_split_before_any_pus
     tr.update([Detection(stair_aligned_box(pts, STAIRS)[0], pts)], 0.3, pose)
     assert abs(w.get(box_id).box.size[1] - box.size[1]) < 0.03
     assert len(w.objects()) == 2 and np.linalg.norm(w.get(can_id).box.center[:2] - can.center[:2]) < 0.05
+    # the box's far side (no object there) 8 cm wider than it was seen: a face not seen before
+    wider = OrientedBox(box.center + np.array([0.0, 0.04, 0.0]), box.size + np.array([0.0, 0.08, 0.0]), box.yaw)
+    tr.update([detect(wider, pose, seed=32), detect(can, pose, seed=33)], 0.4, pose)
+    assert w.get(box_id).box.size[1] > box.size[1] + 0.06
 
 
 def test_a_pushed_object_found_8_cm_past_its_prediction_is_not_cut_into_a_phantom() -> None:
