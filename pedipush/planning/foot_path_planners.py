@@ -33,8 +33,13 @@ class ExecutorSegmentPlanner:
     (unreachable, no collision-free path) become the executor's ``PlanningError`` with the reason.
     """
 
-    def __init__(self, cfg: PlanningConfig, planner: PlannerBase | None = None) -> None:
+    def __init__(
+        self, cfg: PlanningConfig, planner: PlannerBase | None = None, approach_line_m: float | None = None
+    ) -> None:
         self.cfg = cfg
+        #: where the executor's stance changes move sideways (in front of the first riser): the
+        #: walk into a stance is checked from there
+        self.approach_line_m = approach_line_m
         self.planner = planner or make_planner(cfg)
         self._raised: dict[float, PlannerBase] = {}  # the planner per raised push height
 
@@ -76,7 +81,7 @@ class ExecutorSegmentPlanner:
                 pushed_m,
                 foothold_free=pw.foothold_free(cfg),
                 d_max_m=target_m,
-                body_free=body_clear_of(obstacles, pw.staircase, pw.ground_z),
+                body_free=body_clear_of(obstacles, pw.staircase, pw.ground_z, self.approach_line_m),
             )
             plan = planner.plan(pw, object_id, primitive, seg.body, leg=seg.leg, d0_m=pushed_m, d_max_m=target_m)
         except (PlanningError, ValueError) as e:

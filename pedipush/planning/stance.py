@@ -387,10 +387,8 @@ BODY_CLEARANCE_M = 0.04
 FOOT_OBJECT_CLEARANCE_M = 0.02
 #: the body is checked as this many boxes along its length (each at its height on the pitched body)
 BODY_PIECES = 3
-#: the walk into a stance is checked every this far (m) back along the stairs, to this far in
-#: front of the first riser (the executor's approach line: stance changes move sideways there)
+#: the walk into a stance is checked every this far (m) back along the stairs
 STEP_IN_SAMPLE_M = 0.05
-STEP_IN_FROM_M = 0.65
 
 
 def _body_boxes(xy: FloatArray, yaw: float, height: FloatArray, pitch: FloatArray) -> list[OrientedBox]:
@@ -410,13 +408,17 @@ def _body_boxes(xy: FloatArray, yaw: float, height: FloatArray, pitch: FloatArra
 
 
 def body_clear_of(
-    boxes: Sequence[OrientedBox], stairs: Staircase | None = None, ground_z: float | None = None
+    boxes: Sequence[OrientedBox],
+    stairs: Staircase | None = None,
+    ground_z: float | None = None,
+    step_in_from_m: float | None = None,
 ) -> Callable[[BodyPose], bool]:
     """Test for a stance: the body intersects none of ``boxes`` (grown by BODY_CLEARANCE_M), where
     the walker holds it (:func:`_on_terrain`: a body over the front feet's support stands 11–20 cm
-    too high where the hind feet are a tread lower), neither at the stance nor on the walk into it
-    along the stairs from STEP_IN_FROM_M in front of the first riser (the body's nose sweeps over
-    the lower treads: it met a 0.29 m can on tread 1 on the way to a stance that cleared it); no
+    too high where the hind feet are a tread lower), at the stance and, with ``step_in_from_m``,
+    on the walk into it along the stairs from that far in front of the first riser (the executor's
+    approach line, where stance changes move sideways: the body's nose sweeps over the lower
+    treads, and met a 0.29 m can on tread 1 on the way to a stance that cleared it); no
     foot of the four stands in or on one (:func:`standing_feet`, FOOT_OBJECT_CLEARANCE_M clear);
     and with ``stairs`` the legs keep WALL_CLEARANCE_M from the staircase's walls."""
     size = np.array(BODY_SIZE_M) + 2 * BODY_CLEARANCE_M
@@ -432,9 +434,9 @@ def body_clear_of(
             if alongside and ((stairs.wall_left and y > room) or (stairs.wall_right and y < -room)):
                 return False
         xy = np.array([[body.x, body.y]])
-        if stairs is not None:
+        if stairs is not None and step_in_from_m is not None:
             x0 = float(stairs.to_stair([[body.x, body.y, 0.0]])[0, 0])
-            back = np.arange(0.0, max(x0 + STEP_IN_FROM_M, 0.0), STEP_IN_SAMPLE_M)
+            back = np.arange(0.0, max(x0 + step_in_from_m, 0.0), STEP_IN_SAMPLE_M)
             u = np.array([math.cos(stairs.yaw), math.sin(stairs.yaw)])
             xy = np.array([body.x, body.y]) - back[:, None] * u if len(back) else xy
         height, pitch = _on_terrain(stairs, xy, body.yaw, 0.0 if ground_z is None else ground_z)

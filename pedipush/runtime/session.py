@@ -104,7 +104,7 @@ class PushSession:
         self.policy = make_pedipulator(cfg, self.rigid)
         self.estimator = ResidualContactEstimator(cfg.control.contact, self.rigid, JointLimits(cfg.robot))
         self.builder = ObservationBuilder(cfg.control.height_scan)
-        self.planner = ExecutorSegmentPlanner(cfg.planning)
+        self.planner = ExecutorSegmentPlanner(cfg.planning, approach_line_m=cfg.executor.approach_line_m)
         self._request: Mailbox[ControlRequest] = Mailbox()
         self._request.put(ControlRequest())
         self.executor = TaskPlanExecutor(

@@ -20,6 +20,7 @@ from pedipush.planning.legs import (
     reach_margin_point,
 )
 from pedipush.planning.settings import PlanningConfig
+from pedipush.planning.settings_executor import ExecutorSettings
 from pedipush.planning.stance import (
     HIP_X,
     body_clear_of,
@@ -132,9 +133,10 @@ def test_a_stance_whose_walk_in_sweeps_the_body_through_an_object_is_not_free() 
     s = steep()
     x0 = float(s.origin[0])
     stance = BodyPose(x0 + 0.12, 0.0, 0.0, 0.8)
-    assert not body_clear_of([_can_on_tread_1(s, 0.18, 0.29)], s)(stance)
-    assert body_clear_of([_can_on_tread_1(s, 0.18, 0.10)], s)(stance)
-    assert body_clear_of([_can_on_tread_1(s, 0.18, 0.29)], s)(BodyPose(x0 - 0.6, 0.0, 0.0, 0.5))
+    line = ExecutorSettings().approach_line_m
+    assert not body_clear_of([_can_on_tread_1(s, 0.18, 0.29)], s, step_in_from_m=line)(stance)
+    assert body_clear_of([_can_on_tread_1(s, 0.18, 0.10)], s, step_in_from_m=line)(stance)
+    assert body_clear_of([_can_on_tread_1(s, 0.18, 0.29)], s, step_in_from_m=line)(BodyPose(x0 - 0.6, 0.0, 0.0, 0.5))
 
 
 def test_the_stance_model_caps_the_body_pitch_as_the_walker_does() -> None:
