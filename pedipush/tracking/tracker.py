@@ -59,10 +59,10 @@ MERGED_EXTENT_PCT = (0.5, 99.5)
 HEIGHT_GROWTH_TOL_M = 0.04
 #: a height-bounded view keeps at least this many points, else it is used as it came
 MIN_BOUNDED_POINTS = 20
-#: once pushed, an object is as big as it was when its first push began: its model box and its
-#: views may be this much longer (stair x and y) than that footprint before the excess is foreign
-#: (m). A can pushed against a box is one cluster with it: kept
-#: whole, the box's model grew over both (0.21 → 0.51 m) and the can was never seen again
+#: once pushed, an object is as big as it was when its first push began: its model box may be this
+#: much longer (stair x and y) than that footprint, and its views this much past the footprint plus
+#: GROWN_CUT_MARGIN_M, before the excess is foreign (m). A can pushed against a box is one cluster
+#: with it: kept whole, the box's model grew over both (0.21 → 0.51 m) and the can was lost
 GROWTH_TOL_M = 0.05
 #: ... and such a view is cut to that footprint, or the box, plus this (m): less than the reach of
 #: a neighbour pressed against it
@@ -351,7 +351,8 @@ class Tracker:
         for t in tracks:
             t.filter.predict()
         targets = [o.predicted_box or o.box for o in objs]
-        detections = self._split_grown(self._split_merged(detections, targets), tracks, targets)
+        rects = [_rect(b, self._stairs()) for b in targets]  # footprints in the stair frame
+        detections = self._split_grown(self._split_merged(detections, rects), tracks, targets, rects)
         gates = [
             GateTarget(t.filter.mean, t.filter.covariance)
             if self.cfg.gate_enabled and (t.pending is not None or t.push is not None)
@@ -378,13 +379,13 @@ class Tracker:
             self._missed(objs[ti], tracks[ti], targets[ti], sensor_pose, rep)
         return rep.freeze(stamp_s)
 
-    def _split_merged(self, detections: Sequence[Detection], targets: Sequence[OrientedBox]) -> list[Detection]:
+    def _split_merged(self, detections: Sequence[Detection], rects: Sequence[FloatArray]) -> list[Detection]:
         """A detection that holds most of the footprints of two or more tracked objects is their
         clusters merged (objects a few cm apart): its points go to the nearest tracked box, and
         each part becomes a detection of its own. Kept whole, the merged box would replace one
-        object's model (a box grown over both) and leave the other unseen, then lost."""
+        object's model (a box grown over both) and leave the other unseen, then lost. ``rects``:
+        the tracked boxes' footprints (:func:`_rect`)."""
         s = self._stairs()
-        rects = [_rect(b, s) for b in targets]
         out: list[Detection] = []
         for det in detections:
             outer = _rect(det.box, s)
@@ -409,19 +410,23 @@ class Tracker:
         return out
 
     def _split_grown(
-        self, detections: Sequence[Detection], tracks: Sequence[_Track], targets: Sequence[OrientedBox]
+        self,
+        detections: Sequence[Detection],
+        tracks: Sequence[_Track],
+        targets: Sequence[OrientedBox],
+        rects: Sequence[FloatArray],
     ) -> list[Detection]:
         """A view of one tracked object that holds a neighbour too (an object pushed against it,
         or one the tracker lost) is cut to the object; the rest is a detection of its own (it may
         match the neighbour, or be a new object) or, a sliver, dropped. A pushed object's view
-        holds a neighbour when it is more than GROWTH_TOL_M larger (stair x or y) than the object
-        was when its first push began; it keeps the points in the window of that size (plus
-        GROWN_CUT_MARGIN_M) that holds the most of them, wherever the prediction put the object.
+        holds a neighbour when it is more than GROWN_CUT_MARGIN_M + GROWTH_TOL_M (7 cm) larger
+        (stair x or y) than the object was when its first push began; it keeps the points in the
+        window of that size plus GROWN_CUT_MARGIN_M that holds the most of them, wherever the
+        prediction put the object.
         Before any push, a view past the object's box may show faces not seen before: it is cut
         to the box (plus GROWN_CUT_MARGIN_M) only when most of the points past it lie in another
-        tracked object's box."""
+        tracked object's box. ``rects``: the targets' footprints (:func:`_rect`)."""
         s = self._stairs()
-        rects = [_rect(b, s) for b in targets]
         out: list[Detection] = []
         for det in detections:
             outer = _rect(det.box, s)
