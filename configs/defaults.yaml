@@ -73,6 +73,10 @@ planning:  # Voxel A* / OMPL foot path planning, leg reach and time parameterisa
   voxel_m: 0.02  # A* grid cell (m): fine enough for the 1 cm margin around a 3.6 cm foot
   margin_m: 0.01  # free-flight clearance between the foot sphere and any geometry (m)
   push_height_m: 0.07  # foot centre above the tread the object rests on
+  push_height_cap_share: 0.6  # … and at most this share of its height
+  # a push at an object's top edge (after a push whose foot met nothing: a hollow frame's open side) puts the
+  # foot centre this far below the top (m; a frame's top bar is about 2 cm)
+  top_push_below_m: 0.015
   standoff_m: 0.05  # pre-contact gap behind the push start (engage segment)
   lift_m: 0.07  # vertical lift-off / touchdown at the rest foothold
   grid_padding_m: 0.12  # grid bounds around start, goal and push path
@@ -304,6 +308,10 @@ executor:
   # cm above that tread (dev seeds: 18 of 120 trials failed so)
   caught_raise_m: 0.03
   caught_max_raises: 2
+  # a push whose foot met nothing (its estimated force never above this, N) and left the object short: the
+  # retry pushes at the object's top edge. Dev seeds: the foot at 7 cm went through the open side of hollow
+  # frames (bars at the edges only) with 0–4 N, in 5 of 10 partial pushes
+  push_miss_force_n: 5.0
   observe_timeout_s: 3.0  # wait this long for a post-push visual update
   walk_timeout_s: 40.0  # one walk (a leg of a route) must finish within this (s)
   climb_timeout_s: 90.0  # the climb walk must finish within this (s)

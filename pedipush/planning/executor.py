@@ -118,6 +118,7 @@ class TaskPlanExecutor:
         self._walker = WalkRoute()
         self._retreat: FootTrajectory | None = None
         self._push_open = False
+        self._missed = False  # the last push's foot met nothing (see ExecutorSettings.push_miss_force_n)
         self._box_at_push: OrientedBox | None = None
         self._task_start_xy: FloatArray | None = None  # the object's centre when its task began
 
@@ -313,6 +314,10 @@ class TaskPlanExecutor:
             )
         except PlanningError as e:
             why = str(e)
+            if self._rec.at_top:  # no push at the top edge: back to the planned height
+                self._rec.at_top = False
+                self._go(Phase.PLAN_SEGMENT, f"no push at the object's top edge ({why}); at the planned height")
+                return
             turn = f"no foot path for the push {self._rec.task.direction.value} ({why})"
             if not (self._switch_direction(turn) or self._chain(why) or self._defer(why)):
                 self._fail_task_safely(f"no foot path: {e}")
@@ -327,9 +332,14 @@ class TaskPlanExecutor:
         )
 
     def _push_raise_m(self) -> float:
-        """How much higher than planned the task's pushes go (after a leg caught on the approach)."""
+        """How much higher than planned the task's pushes go (after a leg caught on the approach;
+        ``math.inf``: at the object's top edge, after a push that met nothing)."""
         assert self._rec is not None
-        return self._rec.raises * self.settings.caught_raise_m
+        return math.inf if self._rec.at_top else self._rec.raises * self.settings.caught_raise_m
+
+    def _raise_text(self) -> str:
+        raised = self._push_raise_m()
+        return "at the object's top edge" if math.isinf(raised) else f"{raised * 100:.0f} cm higher"
 
     def _switch_direction(self, why: str) -> bool:
         """Before its first push, a task whose push no stance reaches (a static object takes the
@@ -461,7 +471,7 @@ class TaskPlanExecutor:
             self._raise_after_stand = True
             self._go(
                 Phase.RETREAT,
-                f"{why}: the leg goes back; the next approach pushes {self._push_raise_m() * 100:.0f} cm higher",
+                f"{why}: the leg goes back; the next approach pushes {self._raise_text()}",
             )
             return
         if why:
@@ -500,8 +510,7 @@ class TaskPlanExecutor:
             for c in self._carrying:  # pushed by the face in front of it once the gaps are closed
                 self.tracker.contact(c.object_id, fb.foot_position + c.primitive.direction_vec * c.lead_m)
             force, limit = self._push_force(fb)
-            testing = self._moved_in_task_m() < self.settings.partial_push_thresh_m  # not given way yet
-            self._push.update(self._now, fb.foot_position, force, limit, fb.tilt_deg, ramp=testing)
+            self._push.update(self._now, fb.foot_position, force, limit, fb.tilt_deg)
             if self._push.stalled_for(self._now) >= self.settings.stall_window_s:
                 moved = self._moved_in_task_m()
                 at = f"at {self._push.describe()}"
@@ -546,6 +555,7 @@ class TaskPlanExecutor:
         # hides the object, and partial views would corrupt the visual update (it is taken after)
         self._push_open = True
         why = "push path complete" if reached or not holding else "push held without progress"
+        self._missed = self._push.peak_force_n < self.settings.push_miss_force_n
         self._go(Phase.RETREAT, f"{why} (peak push force {self._push.peak_force_n:.0f} N)")
 
     def _push_force(self, fb: ControlFeedback) -> tuple[float, float]:
@@ -623,9 +633,7 @@ class TaskPlanExecutor:
             return
         if self._raise_after_stand:
             self._raise_after_stand = False
-            self._go(
-                Phase.PLAN_SEGMENT, f"four-leg stance; the push re-planned {self._push_raise_m() * 100:.0f} cm higher"
-            )
+            self._go(Phase.PLAN_SEGMENT, f"four-leg stance; the push re-planned {self._raise_text()}")
             return
         self._reobserved = False
         self._observe_after_s = self._now
@@ -717,6 +725,15 @@ class TaskPlanExecutor:
             self._finish_task(TaskOutcome.CLEARED, f"at the primitive's end ({remaining * 100:.1f} cm short)")
         elif progress >= self._seg.push_to_m - thresh:
             self._go(Phase.PLAN_SEGMENT, f"segment done at {progress:.2f} m; next segment")
+        elif self._missed and not self._rec.top_tried:
+            # the foot went through without touching (the open side of a hollow frame): the same
+            # push again would too; the retry goes to the object's top edge (no retry counted)
+            self._rec.at_top = self._rec.top_tried = True
+            self._go(
+                Phase.PLAN_SEGMENT,
+                f"partial push ({progress:.2f} m) and the foot met nothing "
+                f"(peak {self._push.peak_force_n:.0f} N): pushing at the object's top edge",
+            )
         else:
             self._rec.retries += 1
             if self._rec.retries > self.settings.max_retries:
@@ -765,7 +782,8 @@ PHASES: Mapping[Phase, PhaseRow] = {
     Phase.PLAN_SEGMENT: PhaseRow(TaskPlanExecutor._on_plan_segment, {
         Phase.ALIGN: "leg, stance and foot paths planned; walking to the stance",
         Phase.PLAN_SEGMENT: "no foot path before the first push: trying the other direction, or a chain "
-                            "push that carries the neighbours pressed against the object",
+                            "push that carries the neighbours pressed against the object; no push at "
+                            "the object's top edge: at the planned height",
         Phase.NEXT_TASK: "no foot path either way before the first push: the task waits, once, behind the others",
         Phase.STAND_DOWN: "no foot path: the task fails on four legs", **ABORT}),
     Phase.ALIGN: PhaseRow(TaskPlanExecutor._on_align, {
@@ -794,8 +812,8 @@ PHASES: Mapping[Phase, PhaseRow] = {
     Phase.REOBSERVE: PhaseRow(TaskPlanExecutor._on_reobserve, {
         Phase.OBSERVE: "re-observation walk finished", **ABORT}),
     Phase.EVALUATE: PhaseRow(TaskPlanExecutor._on_evaluate, {
-        Phase.PLAN_SEGMENT: "next segment, a retry after a partial push, a top-up short of a wall, or an "
-                            "extension past the primitive's end",
+        Phase.PLAN_SEGMENT: "next segment, a retry after a partial push (at the object's top edge when the "
+                            "foot met nothing), a top-up short of a wall, or an extension past the primitive's end",
         Phase.NEXT_TASK: f"{TASK_ENDS} (at the primitive's end, static, or out of retries)", **ABORT}),
     Phase.CLIMB: PhaseRow(TaskPlanExecutor._on_climb, {
         Phase.DONE: "climbed, or the climb failed", **ABORT}),

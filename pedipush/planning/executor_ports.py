@@ -130,8 +130,8 @@ class SegmentPlanner(Protocol):
     ) -> SegmentPlan:
         """Plan the next push segment starting ``pushed_m`` along ``primitive`` toward ``target_m``;
         the ``carried`` objects move with the pushed one (a chain push): no obstacle to the foot.
-        ``push_raise_m``: push this much above the configured push height (PlanningError when the
-        object is too low for it to be higher at all)."""
+        ``push_raise_m``: push this much above the configured push height, ``math.inf`` at the
+        object's top edge (PlanningError when the object is too low for it to be higher at all)."""
         ...
 
     def chain_push(self, world: WorldModel, object_id: int) -> ChainPush | None:

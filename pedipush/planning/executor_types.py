@@ -46,6 +46,8 @@ class TaskRecord:
     carried: tuple[int, ...] = ()  # a chain push: the neighbours pushed off the staircase with it
     extensions: int = 0  # pushes on past the primitive's end when a newer view had more room
     raises: int = 0  # approaches re-planned higher after a leg link caught on the way
+    at_top: bool = False  # pushes at the object's top edge after a push whose foot met nothing
+    top_tried: bool = False  # … once per task
     prediction_errors_m: list[float] = field(default_factory=list)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from pedipush.planning import executor_ports as ports
 from pedipush.planning.chain import chain_push
 from pedipush.planning.foot_path import PlannerBase, PlanningError, PlanningWorld
@@ -41,22 +43,28 @@ class ExecutorSegmentPlanner:
         #: walk into a stance is checked from there
         self.approach_line_m = approach_line_m
         self.planner = planner or make_planner(cfg)
-        self._raised: dict[float, PlannerBase] = {}  # the planner per raised push height
+        self._raised: dict[tuple[float, float], PlannerBase] = {}  # the planner per raised push height
 
     def _raised_planner(self, primitive: MovablePrimitive, push_raise_m: float) -> tuple[PlanningConfig, PlannerBase]:
-        """The config and planner that push ``push_raise_m`` higher (the planner of the same kind)."""
+        """The config and planner that push ``push_raise_m`` higher (the planner of the same kind);
+        ``math.inf``: at the object's top edge (``top_push_below_m`` below it)."""
         if push_raise_m <= 0:
             return self.cfg, self.planner
-        cfg = self.cfg.model_copy(update={"push_height_m": self.cfg.push_height_m + push_raise_m})
+        if math.isinf(push_raise_m):
+            update = {"push_height_m": float(primitive.path[0].size[2]), "push_height_cap_share": 1.0}
+        else:
+            update = {"push_height_m": self.cfg.push_height_m + push_raise_m}
+        cfg = self.cfg.model_copy(update=update)
         low, high = push_height_z(primitive, self.cfg), push_height_z(primitive, cfg)
         if high - low < MIN_RAISE_M:
             raise ports.PlanningError(
                 f"the push cannot go higher: {low - primitive.path[0].bottom_z:.2f} m above the tread is "
-                "already 0.6 of the object's height"
+                f"already {cfg.push_height_cap_share:.1f} of the object's height"
             )
-        if push_raise_m not in self._raised:
-            self._raised[push_raise_m] = type(self.planner)(cfg)
-        return cfg, self._raised[push_raise_m]
+        key = (round(cfg.push_height_m, 3), cfg.push_height_cap_share)
+        if key not in self._raised:
+            self._raised[key] = type(self.planner)(cfg)
+        return cfg, self._raised[key]
 
     def plan_segment(
         self,

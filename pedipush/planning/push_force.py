@@ -158,13 +158,13 @@ class PushGovernor:
     def stalled_for(self, now_s: float) -> float:
         return 0.0 if self._saturated_since is None else now_s - self._saturated_since
 
-    def update(
-        self, now_s: float, foot: FloatArray, force_n: float, limit_n: float, tilt_deg: float, ramp: bool = True
-    ) -> None:
+    def update(self, now_s: float, foot: FloatArray, force_n: float, limit_n: float, tilt_deg: float) -> None:
         """One tick in contact: ``force_n`` the estimated push force along the push, ``limit_n``
-        the tripod's limit now, ``tilt_deg`` the body tilt. ``ramp``: a stall is a movability
-        test (the object has not given way yet); without it, a foot that stops holds gently (an
-        object that moved and stopped is blocked by a wall or another object, not tested)."""
+        the tripod's limit now, ``tilt_deg`` the body tilt. A foot that stops ramps its force to
+        the limit whether or not the object has moved before: an object that slid and stopped
+        may only need more than the breakaway lead gave (a heavy crate), and a gentle hold after a
+        force spike (the shin on a tread nose reads 70–90 N at the foot) pressed at 4 N with a
+        millimetre of lead. Whether a stall at force means blocked or immovable is the caller's."""
         dt = 0.0 if self._last is None else now_s - self._last[0]
         tilt_rate = 0.0 if self._last is None or dt <= 0 else abs(tilt_deg - self._last[1]) / dt
         self._last = (now_s, tilt_deg)
@@ -188,9 +188,6 @@ class PushGovernor:
             self._lead = max(0.0, lead)
             if still:
                 self._saturate(now_s, TILT_WHY if tilted else LIMIT_WHY)
-        elif still and not ramp:
-            self._lead = min(self._lead, self.hold_lead_m)
-            self._saturate(now_s, "a stop after the object had moved")
         elif still and not self._ramping:  # it has just stopped: start gently, then ramp
             self._lead, self._ramping = min(self._lead, self.hold_lead_m), True
         elif still and self._lead >= self.ramp_max_lead_m:

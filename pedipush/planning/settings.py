@@ -27,6 +27,10 @@ class PlanningConfig(BaseModel):
     voxel_m: Annotated[float, Field(ge=0.005, le=0.1)] = 0.02
     margin_m: NonNegFloat = 0.01  # free-flight clearance between the foot sphere and any geometry (m)
     push_height_m: PositiveFloat = 0.07  # foot centre above the tread the object rests on
+    push_height_cap_share: Annotated[float, Field(gt=0.0, le=1.0)] = 0.6  # … and at most this share of its height
+    #: a push at an object's top edge (after a push whose foot met nothing: a hollow frame's open
+    #: side) puts the foot centre this far below the top (m; a frame's top bar is about 2 cm)
+    top_push_below_m: PositiveFloat = 0.015
     standoff_m: PositiveFloat = 0.05  # pre-contact gap behind the push start (engage segment)
     lift_m: PositiveFloat = 0.07  # vertical lift-off / touchdown at the rest foothold
     grid_padding_m: NonNegFloat = 0.12  # grid bounds around start, goal and push path

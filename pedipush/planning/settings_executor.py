@@ -41,6 +41,10 @@ class ExecutorSettings(BaseModel):
     # of the object's tread, the foot 7 cm above that tread (dev seeds: 18 of 120 trials failed so)
     caught_raise_m: Pos = 0.03
     caught_max_raises: Annotated[int, Field(ge=0, le=5)] = 2
+    # a push whose foot met nothing (its estimated force never above this, N) and left the object
+    # short: the retry pushes at the object's top edge. Dev seeds: the foot at 7 cm went through
+    # the open side of hollow frames (bars at the edges only) with 0–4 N, in 5 of 10 partial pushes
+    push_miss_force_n: Pos = 5.0
     observe_timeout_s: Pos = 3.0  # wait this long for a post-push visual update
     walk_timeout_s: Pos = 40.0  # one walk (a leg of a route) must finish within this (s)
     climb_timeout_s: Pos = 90.0  # the climb walk must finish within this (s)

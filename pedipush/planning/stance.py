@@ -50,9 +50,15 @@ FLAT_SUPPORT_M = 0.005
 
 # ---------------------------------------------------------------------------- push geometry
 def push_height_z(primitive: MovablePrimitive, cfg: PlanningConfig) -> float:
-    """Foot-centre height of the push: push_height above the object's bottom, below its top."""
+    """Foot-centre height of the push: push_height above the object's bottom, at most
+    ``push_height_cap_share`` of its height and ``top_push_below_m`` below its top."""
     box = primitive.path[0]
-    return min(box.bottom_z + cfg.push_height_m, box.bottom_z + 0.6 * float(box.size[2]))
+    h = float(box.size[2])
+    return min(
+        box.bottom_z + cfg.push_height_m,
+        box.bottom_z + cfg.push_height_cap_share * h,
+        box.bottom_z + h - cfg.top_push_below_m,
+    )
 
 
 def _unit(primitive: MovablePrimitive) -> FloatArray:

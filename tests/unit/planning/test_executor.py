@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import replace
 
@@ -288,6 +289,39 @@ def test_retries_are_bounded() -> None:
     assert "after 2 retries" in rec.reason
 
 
+def test_a_push_whose_foot_met_nothing_retries_at_the_object_top_edge() -> None:
+    """Development seeds: at 7 cm the foot went through the open side of hollow frames (bars at
+    the edges only), 0–4 N, and every retry at that height did the same. A push that met nothing
+    and left the object short is re-planned at the object's top edge (push_raise_m = inf), once
+    per task and without using a retry."""
+    w, _oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [0.0])
+    planner = Planner()
+    ex, _ = make(w, tr, planner, max_retries=2)
+    run(ex, tr, contact=False)
+    rec = ex.records[0]
+    assert planner.raises[0] == 0.0 and all(math.isinf(r) for r in planner.raises[1:])
+    assert rec.at_top and rec.pushes == 4 and "after 2 retries" in rec.reason
+    assert sum("the foot met nothing" in t.reason for t in ex.transitions) == 1
+
+
+def test_no_push_at_the_top_edge_falls_back_to_the_planned_height() -> None:
+    class LowOnly(Planner):
+        def plan_segment(self, world, object_id, primitive, pushed_m, target_m, carried=(), push_raise_m=0.0):  # type: ignore[no-untyped-def]
+            if math.isinf(push_raise_m):
+                self.raises.append(push_raise_m)
+                raise PlanningError("the push cannot go higher")
+            return super().plan_segment(world, object_id, primitive, pushed_m, target_m, carried, push_raise_m)
+
+    w, _oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [0.0])
+    planner = LowOnly()
+    ex, _ = make(w, tr, planner, max_retries=1)
+    run(ex, tr, contact=False)
+    assert planner.raises.count(math.inf) == 1 and planner.raises[-1] == 0.0
+    assert ex.records[0].outcome is TaskOutcome.NOT_CLEARED and not ex.records[0].at_top
+
+
 def test_stall_marks_static_and_returns_to_stance() -> None:
     w, oid = world_with_box(0.05)
     box0 = w.get(oid).box
@@ -318,6 +352,26 @@ def test_stall_after_the_object_gave_way_is_a_blocked_push_not_a_static_object()
     assert rec.outcome is TaskOutcome.CLEARED, rec.reason
     assert w.get(oid).movability is not Movability.STATIC
     assert any("blocked, not immovable" in t.reason for t in ex.transitions)
+
+
+def test_a_stopped_foot_presses_to_the_limit_even_after_the_object_gave_way() -> None:
+    """A crate that slid 6 cm and stopped (static friction above the breakaway lead's force) was
+    held at the 8 mm hold lead and called blocked (development seeds: 6 of 10 partial pushes
+    stalled so at 5–19 N of a 45 N limit). The stopped foot ramps its lead, as before any motion;
+    the stall is still 'blocked', never 'static', once the object has moved."""
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    prim = w.get(oid).primitive(plan_tasks(w).tasks[0].direction)
+    assert prim is not None
+    ex, _ = make(w, tr, Planner(), stall_window_s=1.0)
+    trace: list[tuple[Phase, np.ndarray | None]] = []
+    stop = 0.10
+    run(ex, tr, foot_moves=False, foot_stops_at_m=stop, trace=trace)
+    foot = prim.contact_at(stop)
+    leads = [float(np.linalg.norm(t - foot)) for ph, t in trace if ph is Phase.PUSH and t is not None]
+    assert float(np.median(leads)) > 2 * ex.settings.push_hold_lead_m  # ramped, not held at 8 mm
+    assert any("blocked, not immovable" in t.reason for t in ex.transitions)
+    assert w.get(oid).movability is not Movability.STATIC
 
 
 class RoomySeeingTracker(ScriptedTracker):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -64,3 +66,15 @@ def test_a_raised_push_carries_the_foot_higher_or_says_it_cannot() -> None:
     at_cap = ExecutorSegmentPlanner(PlanningConfig(push_height_m=cap - box.bottom_z))  # pushes at 0.6 × height
     with pytest.raises(ports.PlanningError, match="cannot go higher"):
         at_cap.plan_segment(wm, oid, prim, 0.0, prim.length_m, push_raise_m=0.03)
+
+
+def test_a_push_at_the_top_edge_runs_just_below_the_object_top() -> None:
+    """After a push whose foot met nothing (a hollow frame's open side) the executor asks for the
+    top edge (push_raise_m = inf): the foot centre runs ``top_push_below_m`` under the top."""
+    wm, oid = _world()
+    prim = straight_primitive(PlanningWorld.from_world_model(wm), oid, PushDirection.RIGHT, 1)
+    top = ExecutorSegmentPlanner(PlanningConfig()).plan_segment(
+        wm, oid, prim, 0.0, prim.length_m, push_raise_m=math.inf
+    )
+    box = prim.path[0]
+    assert np.allclose(top.push.points[:, 2], box.bottom_z + float(box.size[2]) - PlanningConfig().top_push_below_m)
