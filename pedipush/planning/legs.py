@@ -20,6 +20,11 @@ THIGH = np.array(_LEG.thigh)  # hy → knee in the thigh's (x, z) plane
 SHANK = _LEG.shank_m  # knee → foot centre, straight down the shank
 SHANK_CAPSULE_M = _LEG.shank_capsule_m  # the lower-leg capsule ends here (then the foot sphere)
 SHANK_RADIUS_M = _LEG.shank_radius_m
+#: samples along the lower-leg capsule for clearance checks: 2 cm apart, a tread nose between
+#: two samples reads at most sqrt(r² + 1 cm²) − r = 2.4 mm farther than it is at contact (under
+#: the 5 mm shin graze); 8 samples (4.3 cm apart) read up to 9 mm. Development seeds
+#: (gen-100-0032): a shin pressing a nose at 46 N read 3.5 mm clear with 8, 1.7 with 16, 0.3 exact
+SHANK_SAMPLES = 16
 FOOT_RADIUS_M = _LEG.foot_radius_m  # the foot sphere (m); foot positions are its centre
 LIMITS = np.array(robot_description().leg_limits)  # (3, 2) hx, hy, kn
 STANDING = np.array(robot_description().standing_leg)
@@ -264,7 +269,7 @@ def rest_foot(leg: str, body: BodyPose) -> FloatArray:
     return np.asarray(body.flat().to_odom(leg_fk(leg, STANDING))[0])
 
 
-def shank_points(leg: str, body: BodyPose, feet_odom: npt.ArrayLike, n: int = 8) -> FloatArray:
+def shank_points(leg: str, body: BodyPose, feet_odom: npt.ArrayLike, n: int = SHANK_SAMPLES) -> FloatArray:
     """Points (N, n, 3) in odom along the lower leg (knee → the top of the foot sphere) for foot
     centres ``feet_odom`` (N, 3), from the IK at ``body``."""
     feet = np.atleast_2d(np.asarray(feet_odom, dtype=np.float64))
