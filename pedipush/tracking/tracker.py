@@ -86,6 +86,10 @@ def _locked(fn: F) -> F:
 
 #: a detection whose footprint is below this share of the tracked box's is a partial view
 FRAGMENT_AREA = 0.5
+#: an unmatched detection with this share of its footprint inside a tracked object's is a piece
+#: of that object, never a new one (development seeds, gen-100-0011: a frame's second cluster,
+#: 0.63 of the frame's footprint and half inside it, became a phantom that took the push's way)
+PIECE_COVER = 0.4
 
 
 def _fragment(det: OrientedBox, tracked: OrientedBox) -> bool:
@@ -645,11 +649,15 @@ class Tracker:
                 if pred.contains(det.box.center[None, :], margin_m=PUSHED_OBJECT_MARGIN_M)[0]:
                     log.debug("cluster next to object %d under push ignored", oid)
                     return
+        det_rect = _rect(det.box, self._stairs())
         for obj in self.world.objects():
             # a piece of an object its detection left out (DBSCAN split a face off at a gap in
-            # the cloud): its centre lies in the object's box, and it is the smaller of the two
+            # the cloud): its centre lies in the object's box, and it is the smaller of the two;
+            # or a cluster that overlaps the object's footprint (objects never interpenetrate:
+            # a hollow frame seen as its near bars and as its far bars with the riser behind)
             box = obj.predicted_box or obj.box
-            if _fragment(det.box, box) and box.contains(det.box.center[None, :], margin_m=FRAGMENT_MARGIN_M)[0]:
+            inside = _fragment(det.box, box) and box.contains(det.box.center[None, :], margin_m=FRAGMENT_MARGIN_M)[0]
+            if inside or _cover(det_rect, _rect(box, self._stairs())) >= PIECE_COVER:
                 log.debug("cluster inside object %d taken for a piece of it", obj.id)
                 return
         s = self._stairs()

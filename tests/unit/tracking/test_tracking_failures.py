@@ -149,6 +149,30 @@ def test_piece_split_off_an_object_is_not_a_new_object() -> None:
     assert not rep.created and len(tr.world.objects()) == 1
 
 
+def test_a_cluster_half_over_a_tracked_object_is_not_a_new_object() -> None:
+    """gen-100-0011 (development seeds): a hollow frame tracked as one box was seen once more as a
+    second cluster, its far bars and the riser behind them: 0.63 of the frame's footprint, half of
+    it inside the frame's box, its centre just past the frame's far edge. It became a second
+    object that took the push's way. Objects do not interpenetrate: it is a piece of the frame."""
+    pose = sensor_pose()
+    tr, oid = _tracked(pose)
+    box = tr.world.get(oid).box
+    rng = np.random.default_rng(3)
+    extent = np.array([box.size[0] * 0.9, box.size[1] * 0.7, box.size[2]])  # 0.63 of the footprint
+    centre = box.center + np.array([box.size[0] * 0.55, 0.0, 0.0])  # 44 % of it inside the box
+    piece = centre + rng.uniform(-0.5, 0.5, (600, 3)) * extent
+    dets = [detect(box_at(0.0), pose, seed=7), Detection(stair_aligned_box(piece, STAIRS)[0], piece)]
+    rep = tr.update(dets, 1.0, pose)
+    assert not rep.created and len(tr.world.objects()) == 1
+
+
+def test_a_neighbour_a_few_cm_away_is_still_a_new_object() -> None:
+    pose = sensor_pose()
+    tr, _oid = _tracked(pose)
+    rep = tr.update([detect(box_at(0.0), pose, seed=7), detect(box_at(0.23), pose, seed=8)], 1.0, pose)
+    assert len(rep.created) == 1 and len(tr.world.objects()) == 2
+
+
 def test_two_neighbours_merged_into_one_cluster_keep_their_own_boxes() -> None:
     """Two boxes 3 cm apart, seen apart first, then as one cluster (DBSCAN bridges the gap): the
     merged cluster is split between them; neither box grows over both, neither goes unseen."""
