@@ -224,6 +224,10 @@ tracking:  # Association, ICP, prediction, object filter and failure-mode thresh
   filter_initial_sigma_m: 0.03  # a new object's centre σ (m)
   # failure modes
   lost_after_frames: 5  # an object expected in view and not detected for this many frames is lost
+  # … and one seen in fewer frames than this before (never pushed) was a phantom (a fragment of a frame's
+  # bars, a wall remnant): it is removed from the world model, not kept as a lost obstacle (development seeds:
+  # two such lost pieces left a frame no stance)
+  confirm_frames: 3
   edge_tolerance_m: 0.05  # "pushed to the open edge" within this of the end
   camera_min_range_m: 0.3  # the camera sees a box from this range (m)
   camera_max_range_m: 4.0  # up to this range (m): the perception range

@@ -57,6 +57,10 @@ class TrackingConfig(BaseModel):
     # failure modes
     #: an object expected in view and not detected for this many frames is lost
     lost_after_frames: Annotated[int, Field(ge=1)] = 5
+    #: … and one seen in fewer frames than this before (never pushed) was a phantom (a fragment of
+    #: a frame's bars, a wall remnant): it is removed from the world model, not kept as a lost
+    #: obstacle (development seeds: two such lost pieces left a frame no stance)
+    confirm_frames: Annotated[int, Field(ge=1)] = 3
     edge_tolerance_m: NonNeg = 0.05  # "pushed to the open edge" within this of the end
     camera_min_range_m: NonNeg = 0.3  # the camera sees a box from this range (m)
     camera_max_range_m: Pos = 4.0  # up to this range (m): the perception range

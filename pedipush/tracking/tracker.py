@@ -700,6 +700,12 @@ class Tracker:
             return
         t.reported = True
         n = self.cfg.lost_after_frames
+        if not t.pushed and t.visual_updates + 1 < self.cfg.confirm_frames:
+            reason = f"seen in {t.visual_updates + 1} frame(s), then not in {n} frames in view: a phantom"
+            self.world.remove_object(obj.id, reason)
+            del self._tracks[obj.id]
+            rep.lost.append((obj.id, reason))
+            return
         if t.pending is not None and (t.pending.at_open_edge(self.cfg.edge_tolerance_m) or self._beyond_edge(target)):
             reason = (
                 f"pushed {t.pending.distance_m:.2f} m along a {t.pending.primitive.length_m:.2f} m "

@@ -19,7 +19,7 @@ N = 5
 def _tracked(pose: np.ndarray) -> tuple[Tracker, int]:
     w = world()
     tr = Tracker(w, TrackingConfig(lost_after_frames=N), CAMERA)
-    for k in range(2):
+    for k in range(3):  # seen in 3 frames: a confirmed object
         tr.update([detect(box_at(0.0), pose, seed=k)], 0.1 * k, pose)
     (obj,) = w.objects()
     return tr, obj.id
@@ -93,6 +93,23 @@ def test_missing_for_n_frames_is_lost_once_and_found_again() -> None:
     assert (oid, "iou") in rep.matched and tr.world.get(oid).status is ObjectStatus.VISIBLE
 
 
+def test_a_cluster_seen_in_two_frames_then_missing_in_view_is_removed_as_a_phantom() -> None:
+    """gen-100-0056 (development seeds): two pieces of a frame's bars, seen in a frame or two
+    after a push and then never again, stayed in the world as lost obstacles and left the frame
+    no stance. An object seen in fewer than ``confirm_frames`` frames, then missing in view for
+    ``lost_after_frames``, is removed; a confirmed one is kept as lost (test above)."""
+    pose = sensor_pose()
+    w = world()
+    tr = Tracker(w, TrackingConfig(lost_after_frames=N), CAMERA)
+    for k in range(2):
+        tr.update([detect(box_at(0.0), pose, seed=k)], 0.1 * k, pose)
+    (obj,) = w.objects()
+    reps = _frames(tr, pose, N)
+    assert obj.id not in w and "a phantom" in reps[-1].lost[0][1]
+    rep = tr.update([detect(box_at(0.0), pose, seed=3)], 9.0, pose)  # seen again: a new object
+    assert len(rep.created) == 1
+
+
 def test_out_of_view_object_is_never_lost() -> None:
     pose = sensor_pose()
     tr, oid = _tracked(pose)
@@ -108,7 +125,7 @@ def test_tracker_serves_the_executor_port() -> None:
     tr, oid = _tracked(far)
     port: TrackerPort = tr
     n0 = port.visual_update_count(oid)
-    assert n0 == 1 and port.reobservation_pose(oid) is None  # creation + one visual update
+    assert n0 == 2 and port.reobservation_pose(oid) is None  # creation + two visual updates
     _push(tr, oid, 0.45, 0.45, PrimitiveEnd.EDGE)
     _frames(tr, close, 2)
     pose = port.reobservation_pose(oid)
