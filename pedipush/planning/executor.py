@@ -513,7 +513,8 @@ class TaskPlanExecutor:
             for c in self._carrying:  # pushed by the face in front of it once the gaps are closed
                 self.tracker.contact(c.object_id, fb.foot_position + c.primitive.direction_vec * c.lead_m)
             force, limit = self._push_force(fb)
-            self._push.update(self._now, fb.foot_position, force, limit, fb.tilt_deg)
+            testing = self._moved_in_task_m() < self.settings.partial_push_thresh_m  # not given way yet
+            self._push.update(self._now, fb.foot_position, force, limit, fb.tilt_deg, ramp=testing)
             if self._push.stalled_for(self._now) >= self.settings.stall_window_s:
                 moved = self._moved_in_task_m()
                 at = f"at {self._push.describe()}"

@@ -116,6 +116,7 @@ class PushGovernor:
         self._breakaway_lead = self.max_lead_m
         self._lead = self.max_lead_m
         self._ramping = False
+        self._holding = False  # held gently after it had moved (no ramp)
         self._anchor: tuple[float, FloatArray] | None = None
         self._saturated_since: float | None = None
         self._last: tuple[float, float] | None = None
@@ -136,7 +137,7 @@ class PushGovernor:
         ):
             return
         self._anchor, self._saturated_since, self._last = None, None, None
-        self._lead, self._ramping = self._breakaway_lead, False
+        self._lead, self._ramping, self._holding = self._breakaway_lead, False, False
 
     def _moved_m(self, foot: FloatArray, signed: bool = True) -> float:
         """How far the foot has moved from where it stopped: along the push when it is known
@@ -158,13 +159,13 @@ class PushGovernor:
     def stalled_for(self, now_s: float) -> float:
         return 0.0 if self._saturated_since is None else now_s - self._saturated_since
 
-    def update(self, now_s: float, foot: FloatArray, force_n: float, limit_n: float, tilt_deg: float) -> None:
+    def update(
+        self, now_s: float, foot: FloatArray, force_n: float, limit_n: float, tilt_deg: float, ramp: bool = True
+    ) -> None:
         """One tick in contact: ``force_n`` the estimated push force along the push, ``limit_n``
-        the tripod's limit now, ``tilt_deg`` the body tilt. A foot that stops ramps its force to
-        the limit whether or not the object has moved before: an object that slid and stopped
-        may only need more than the breakaway lead gave (a heavy crate), and a gentle hold after a
-        force spike (the shin on a tread nose reads 70–90 N at the foot) pressed at 4 N with a
-        millimetre of lead. Whether a stall at force means blocked or immovable is the caller's."""
+        the tripod's limit now, ``tilt_deg`` the body tilt. ``ramp``: a stall is a movability
+        test (the object has not given way yet); without it, a foot that stops holds gently (an
+        object that moved and stopped is blocked by a wall or another object, not tested)."""
         dt = 0.0 if self._last is None else now_s - self._last[0]
         tilt_rate = 0.0 if self._last is None or dt <= 0 else abs(tilt_deg - self._last[1]) / dt
         self._last = (now_s, tilt_deg)
@@ -173,7 +174,8 @@ class PushGovernor:
         if self._anchor is None or self._moved_m(foot) > self.eps_m:
             if self._ramping:  # the object gave way at this lead: keep it while it slides
                 self._breakaway_lead = max(self._breakaway_lead, self._lead)
-                self._lead, self._ramping = self._breakaway_lead, False
+            if self._ramping or self._holding:  # … or it goes on after a gentle hold
+                self._lead, self._ramping, self._holding = self._breakaway_lead, False, False
             self._anchor, self._saturated_since = (now_s, np.array(foot)), None
         still = self.still_for(now_s) >= STILL_BEFORE_RAMP_S
         tilted = tilt_deg - self._tilt0 > self.tilt_margin_deg or tilt_rate > self.tilt_rate_deg_s
@@ -188,6 +190,14 @@ class PushGovernor:
             self._lead = max(0.0, lead)
             if still:
                 self._saturate(now_s, TILT_WHY if tilted else LIMIT_WHY)
+        elif still and not ramp:
+            # back up to the hold lead (at the ramp's rate) after a back-off: a transient force (a
+            # shin grazing a tread nose reads 70–90 N at the foot) left the foot pressing with a
+            # millimetre of lead, 4 N, until the stall window called the object blocked. Pressing
+            # on to the tripod's limit instead added falls on the development seeds (2 → 5 of 120)
+            self._lead = min(self.hold_lead_m, self._lead + self.ramp_m_s * dt)
+            self._holding = True
+            self._saturate(now_s, "a stop after the object had moved")
         elif still and not self._ramping:  # it has just stopped: start gently, then ramp
             self._lead, self._ramping = min(self._lead, self.hold_lead_m), True
         elif still and self._lead >= self.ramp_max_lead_m:

@@ -354,26 +354,6 @@ def test_stall_after_the_object_gave_way_is_a_blocked_push_not_a_static_object()
     assert any("blocked, not immovable" in t.reason for t in ex.transitions)
 
 
-def test_a_stopped_foot_presses_to_the_limit_even_after_the_object_gave_way() -> None:
-    """A crate that slid 6 cm and stopped (static friction above the breakaway lead's force) was
-    held at the 8 mm hold lead and called blocked (development seeds: 6 of 10 partial pushes
-    stalled so at 5–19 N of a 45 N limit). The stopped foot ramps its lead, as before any motion;
-    the stall is still 'blocked', never 'static', once the object has moved."""
-    w, oid = world_with_box(0.05)
-    tr = ScriptedTracker(w, [1.0])
-    prim = w.get(oid).primitive(plan_tasks(w).tasks[0].direction)
-    assert prim is not None
-    ex, _ = make(w, tr, Planner(), stall_window_s=1.0)
-    trace: list[tuple[Phase, np.ndarray | None]] = []
-    stop = 0.10
-    run(ex, tr, foot_moves=False, foot_stops_at_m=stop, trace=trace)
-    foot = prim.contact_at(stop)
-    leads = [float(np.linalg.norm(t - foot)) for ph, t in trace if ph is Phase.PUSH and t is not None]
-    assert float(np.median(leads)) > 2 * ex.settings.push_hold_lead_m  # ramped, not held at 8 mm
-    assert any("blocked, not immovable" in t.reason for t in ex.transitions)
-    assert w.get(oid).movability is not Movability.STATIC
-
-
 class RoomySeeingTracker(ScriptedTracker):
     """After the first push the visual update finds 0.10 m more room in the push's direction (the
     tread's end was hidden behind the box when the task began)."""

@@ -100,6 +100,20 @@ def test_an_object_that_gives_way_resets_the_stall_and_keeps_the_breakaway_lead(
     assert float(np.linalg.norm(gov.target(foot + np.array([0, 1.0, 0]), foot) - foot)) >= 0.04
 
 
+def test_an_object_that_already_moved_is_held_gently_not_ramped() -> None:
+    """Blocked after it gave way (against a wall): no movability test, the hold lead only."""
+    gov = governor()
+    gov.reset(0.0)
+    foot, t, leads = np.zeros(3), 0.0, []
+    while t < 3.0:
+        target = gov.target(foot + np.array([0.0, 1.0, 0.0]), foot)
+        leads.append(float(np.linalg.norm(target - foot)))
+        gov.update(t, foot, 1500.0 * leads[-1], 45.0, 0.0, ramp=False)
+        t += 0.02
+    assert max(leads[20:]) <= 0.008 + 1e-9 and gov.stalled_for(t) > 2.5
+    assert gov.why_saturated == "a stop after the object had moved"
+
+
 def test_a_tripod_at_its_limit_stops_pressing_below_the_hold_lead() -> None:
     """The leg's servos are stiff (4.4 kN/m: 35 N at the 8 mm hold lead). With the tripod's limit
     at 0 (its CoM at the stability margin, the body tipping) the lead must go to zero, not rest
@@ -143,26 +157,24 @@ def test_a_foot_sliding_along_the_face_of_an_object_has_not_moved_it() -> None:
     assert float(np.linalg.norm(gov.target(slid + np.array([0, 1.0, 0]), slid) - slid)) <= lead + 1e-9
 
 
-def test_a_foot_stopped_after_a_force_spike_ramps_again_and_goes_on_when_the_object_does() -> None:
+def test_a_held_push_recovers_its_lead_after_a_force_spike_and_goes_on_when_the_object_does() -> None:
     """gen-100-0032 (development seeds): a can that had moved 0.11 m; the shin grazed a tread nose
     and the foot's force estimate read 74 N for a moment. The back-off cut the lead to about a
-    millimetre, and the gentle hold of an object that had moved never restored it: the foot
-    pressed at 4 N for the 5 s stall window and the push ended 'blocked' with nothing in the can's
-    way. Now the stopped foot ramps back to the tripod's limit, and a foot that moves on gets the
-    full lead back."""
+    millimetre, and the hold never restored it: the foot pressed at 4 N for the 5 s stall window
+    and the push ended 'blocked' with nothing in the can's way. After a spike the hold returns
+    to its lead, and a foot that moves on gets the full lead back."""
     gov = governor()
     gov.reset(0.0, PUSH_Y)
     foot, t, leads = np.zeros(3), 0.0, []
-    while t < 4.0:
+    while t < 2.0:
         target = gov.target(foot + PUSH_Y, foot)
         leads.append(float(np.linalg.norm(target - foot)))
         spike = 0.3 <= t < 0.5  # the shin on the nose: the estimate reads far past the limit
-        gov.update(t, foot, 90.0 if spike else 1500.0 * leads[-1], 45.0, 0.0)
+        gov.update(t, foot, 90.0 if spike else 400.0 * leads[-1], 45.0, 0.0, ramp=False)
         t += 0.02
     assert min(leads[20:26]) < 0.004  # backed off during the spike
-    assert 1500.0 * max(leads[-20:]) >= 0.95 * 45.0  # then pressed up to the limit again
-    assert gov.why_saturated == "the force limit" and gov.at_force
-    foot = foot + 0.02 * PUSH_Y  # the object goes on, sliding at less than the limit
-    gov.update(t, foot, 20.0, 45.0, 0.0)
+    assert leads[-1] == pytest.approx(0.008)  # then held at the hold lead again, not at the back-off's
+    foot = foot + 0.02 * PUSH_Y  # the object goes on under the hold lead's force
+    gov.update(t, foot, 400.0 * 0.008, 45.0, 0.0, ramp=False)
     assert gov.stalled_for(t) == 0.0
     assert float(np.linalg.norm(gov.target(foot + PUSH_Y, foot) - foot)) == pytest.approx(0.04)
