@@ -515,9 +515,17 @@ class TaskPlanExecutor:
             force, limit = self._push_force(fb)
             testing = self._moved_in_task_m() < self.settings.partial_push_thresh_m  # not given way yet
             self._push.update(self._now, fb.foot_position, force, limit, fb.tilt_deg, ramp=testing)
-            if self._push.stalled_for(self._now) >= self.settings.stall_window_s:
+            tipped = self._push.tilt_change_deg(fb.tilt_deg) - self.settings.push_tilt_margin_deg
+            if (
+                tipped > self.settings.push_tilt_end_deg
+                or self._push.stalled_for(self._now) >= self.settings.stall_window_s
+            ):
+                # a tilt that goes on past the margin with the force backed off is a tripod
+                # tipping over (development seeds: 8° to 40° within 0.6 s): the push ends now
                 moved = self._moved_in_task_m()
                 at = f"at {self._push.describe()}"
+                if tipped > self.settings.push_tilt_end_deg:
+                    at += f", the body tilted {self._push.tilt_change_deg(fb.tilt_deg):.1f}°"
                 if not self._push.at_force:
                     # the lead ran out with the force far below the limit: the leg is at its reach
                     # (or touches with another link), the object was never pressed: no movability test
@@ -538,7 +546,12 @@ class TaskPlanExecutor:
                     return
                 self._end_carried()
                 self.tracker.end_push(oid)
-                self.tracker.mark_static(oid, f"push stalled in contact for {self.settings.stall_window_s:.1f} s {at}")
+                self.tracker.mark_static(
+                    oid,
+                    f"push tipped the tripod {at}"
+                    if tipped > self.settings.push_tilt_end_deg
+                    else f"push stalled in contact for {self.settings.stall_window_s:.1f} s {at}",
+                )
                 self._rec.outcome = TaskOutcome.MARKED_STATIC
                 self._rec.reason = f"push stalled in contact {at}"
                 self._go(Phase.RETREAT, "stall: object marked static, aborting the push")

@@ -149,6 +149,10 @@ class PushGovernor:
         along = float(d @ self._u)
         return along if signed else abs(along)
 
+    def tilt_change_deg(self, tilt_deg: float) -> float:
+        """The body's tilt change since the push began."""
+        return tilt_deg - self._tilt0
+
     @property
     def watching(self) -> bool:
         return self._anchor is not None

@@ -67,6 +67,9 @@ class ExecutorSettings(BaseModel):
     #: body tilt change from the push's start (deg) or tilt rate (deg/s) that backs the force off
     push_tilt_margin_deg: Pos = 4.0
     push_tilt_rate_deg_s: Pos = 15.0
+    #: … and a tilt change this much past that margin, in contact, ends the push at once (an object
+    #: that tips the tripod before it moves is immovable for this robot)
+    push_tilt_end_deg: Pos = 2.0
     approach_line_m: Pos = 0.65  # stance changes move sideways this far in front of the first riser
     step_back_m: Pos = 0.45  # fallback re-observation: back off this far along the stairs
     climb: bool = True  # climb the cleared stairs after the last task

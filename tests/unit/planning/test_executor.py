@@ -171,6 +171,7 @@ def run(
     caught_holds_foot: bool = True,
     approach_force_n: float = 0.0,
     trace: list[tuple[Phase, np.ndarray | None]] | None = None,
+    push_tilt_deg_s: float = 0.0,
 ) -> None:
     """Plays the control task: walks via the robot, reports contact and stance feedback
     (``trace`` collects each tick's phase and foot target)."""
@@ -211,7 +212,11 @@ def run(
                 else None
             ),
             tripod_ready=req.mode is ControlMode.TRIPOD,
-            tilt_deg=approach_tilt_deg if ex.phase is Phase.APPROACH else 0.0,
+            tilt_deg=approach_tilt_deg
+            if ex.phase is Phase.APPROACH
+            else push_tilt_deg_s * (t - ex.phase_started_s)
+            if ex.phase is Phase.PUSH
+            else 0.0,
             standing=req.mode is not ControlMode.TRIPOD,
             walk_id=walk_id,
             walk_status=status,
@@ -336,6 +341,22 @@ def test_stall_marks_static_and_returns_to_stance() -> None:
     assert w.get(oid).predicted_box is None and np.allclose(w.get(oid).box.center, box0.center)
     phases = [t.target for t in ex.transitions]
     assert phases.index(Phase.RETREAT) < phases.index(Phase.STAND_DOWN) < phases.index(Phase.NEXT_TASK, 1)
+
+
+def test_a_push_that_tips_the_tripod_ends_at_once() -> None:
+    """Development seeds: with the force backed off to nothing, the tilt of a tripod pressed by
+    a shin or a leaning crate went on from 4° to 40° within a second while the push waited for
+    its 5 s stall window. A tilt past the margin plus ``push_tilt_end_deg`` ends the push on that
+    tick; an object that tips the tripod before it moves is immovable for this robot."""
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner(), stall_window_s=5.0)
+    run(ex, tr, foot_moves=False, foot_stops_at_m=0.0, push_tilt_deg_s=10.0)
+    i = next(k for k, t in enumerate(ex.transitions) if t.target is Phase.PUSH)
+    end = ex.transitions[i + 1]
+    assert end.target is Phase.RETREAT and end.t_s - ex.transitions[i].t_s < 0.7  # 6° at 10°/s
+    assert ex.records[0].outcome is TaskOutcome.MARKED_STATIC
+    assert "tipped the tripod" in w.get(oid).movability_reason
 
 
 def test_stall_after_the_object_gave_way_is_a_blocked_push_not_a_static_object() -> None:
