@@ -14,8 +14,8 @@ from hal.types import WalkState, WalkStatus
 from pedipush.planning.executor_motion import (
     WalkRoute,
     approach_route,
+    fallback_retreat,
     retrace,
-    retrace_push,
     step_back_pose,
 )
 from pedipush.planning.executor_ports import (
@@ -46,10 +46,8 @@ PUSH_END_REACHED_M = 0.02
 #: much (s), so the stall test gets one full window after the path's end
 PUSH_HOLD_GRACE_S = 1.0
 #: the foot within this of the planned return path's start takes that path; farther (held
-#: back, slipped) it retraces its way in (m)
+#: back, slipped) it takes the fallback retreat (m)
 ON_PLANNED_RETREAT_M = 0.03
-#: … and the object's face, as the world model has it, at most this far behind the foot (m)
-OBJECT_LAG_M = 0.03
 #: the leg counts as caught on the approach after this many executor ticks in a row of contact
 #: with the foot held back from its path (the path's first tick may lead a just-lifted foot by
 #: 5-6 cm; the next by 3 cm: measured on the default and walled-box-can dry runs)
@@ -113,7 +111,6 @@ class TaskPlanExecutor:
             settings.push_tilt_rate_deg_s,
         )
         self._weight_n = robot_description().total_mass_kg * G
-        self._foot_radius_m = robot_description().leg.foot_radius_m
         self._visual_count0 = 0
         self._predicted_center: np.ndarray | None = None
         self._reobserved = False
@@ -610,21 +607,14 @@ class TaskPlanExecutor:
             self._go(Phase.STAND_DOWN, "foot back at the safe stance")
 
     def _retreat_path(self) -> FootTrajectory:
-        """The planned return path when the foot ended the push where that path starts with the
-        object in front of it; else the way it came (:func:`retrace_push`): a foot held back (an
-        immovable object, a slip), or more than OBJECT_LAG_M past the face of an object that did
-        not go ahead of it (through a hollow frame's open side), is inside or beside the object
-        the planned path was planned around."""
+        """The planned return path, or :func:`fallback_retreat` when the foot is not where that
+        path starts (held back by an immovable object, or slipped)."""
         assert self._seg is not None and self._prim is not None
         planned = self._seg.retreat
         foot = self.feedback.foot_position
-        if foot is None:
+        if foot is None or float(np.linalg.norm(foot - planned.points[0])) < ON_PLANNED_RETREAT_M:
             return planned
-        on_path = float(np.linalg.norm(foot - planned.points[0])) < ON_PLANNED_RETREAT_M
-        lag = self._prim.project(foot) + self._foot_radius_m - self._progress_m()
-        if on_path and lag <= OBJECT_LAG_M:
-            return planned
-        return retrace_push(self._seg.approach, self._seg.push, foot)
+        return fallback_retreat(foot, planned.points[-1], self._prim.direction_vec)
 
     def _end_carried(self) -> None:
         for c in self._carrying:

@@ -14,8 +14,14 @@ from pedipush.world.staircase import Staircase
 #: stance changes with a smaller lateral offset than this walk straight (m; the body's
 #: sideways sweep is then narrower than an object's clearance)
 STRAIGHT_WALK_LATERAL_M = 0.10
-#: a foot retracing its way in moves at this speed (m/s, the planner's foot speed)
-RETRACE_SPEED_M_S = 0.15
+#: fallback retreat: back off along the push this far (m, clear of the face it pushed), lift
+#: this high above the higher of the rest foothold and the foot (m, over a tread nose), and move
+#: at this speed (m/s, the planner's foot speed) with each of its segments taking at least
+#: FALLBACK_MIN_SEGMENT_S (s, so short moves are not jerks)
+FALLBACK_BACKOFF_M = 0.06
+FALLBACK_LIFT_M = 0.08
+FALLBACK_SPEED_M_S = 0.15
+FALLBACK_MIN_SEGMENT_S = 0.2
 
 
 class WalkRoute:
@@ -73,27 +79,29 @@ def step_back_pose(pose: SE2 | None, stairs: Staircase | None, distance_m: float
     return SE2(pose.x - distance_m * math.cos(stairs.yaw), pose.y - distance_m * math.sin(stairs.yaw), stairs.yaw)
 
 
+def fallback_retreat(foot: FloatArray, rest: FloatArray, push_dir: FloatArray) -> FootTrajectory:
+    """Return path when the foot is not where the planned one starts (held back by an immovable
+    object, or slipped): back off along the push, lift, go back level at the higher of the two
+    heights (above the rest foothold and the tread the foot was on, so it never sweeps down across
+    a tread nose), then come down vertically onto the rest foothold."""
+    up = np.array([0.0, 0.0, FALLBACK_LIFT_M])
+    back = foot - push_dir * FALLBACK_BACKOFF_M
+    z_safe = max(float(back[2]), float(rest[2])) + up[2]
+    high_back = np.array([back[0], back[1], z_safe])
+    high_rest = np.array([rest[0], rest[1], z_safe])
+    pts = np.array([foot, back, high_back, high_rest, rest])
+    seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    times = np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / FALLBACK_SPEED_M_S, FALLBACK_MIN_SEGMENT_S))])
+    return FootTrajectory(times, pts)
+
+
 def retrace(traj: FootTrajectory, until_s: float, foot: FloatArray | None) -> FootTrajectory:
     """The way back along ``traj`` from where it was stopped at ``until_s`` (from the measured
     ``foot`` when known) to its start, at the fallback speed: the path the foot came by was free
     up to there, where a new one may press a caught link on (a shin on a tread nose, dragged
     sideways or down by the fallback path, tipped a tripod on the dev seeds)."""
     keep = traj.times_s < until_s
-    return _at_retrace_speed(
-        np.vstack([traj.at(until_s)[None] if foot is None else np.asarray(foot)[None], traj.points[keep][::-1]])
-    )
-
-
-def retrace_push(approach: FootTrajectory, push: FootTrajectory, foot: FloatArray) -> FootTrajectory:
-    """The way back from a push the foot ``foot`` ended (held back, or past an object that did
-    not go ahead of it): from the push path's point nearest the foot back to the push's start,
-    then the approach reversed, to the rest foothold it left. The foot came in that way, free; a
-    new path lifts it into whatever holds it (a hollow frame's top bar, the tread nose under the
-    shin: both tipped a tripod on the development seeds)."""
-    k = int(np.argmin(np.linalg.norm(push.points - np.asarray(foot), axis=1)))
-    return _at_retrace_speed(np.vstack([np.asarray(foot)[None], push.points[: k + 1][::-1], approach.points[::-1]]))
-
-
-def _at_retrace_speed(pts: FloatArray) -> FootTrajectory:
+    pts = np.vstack([traj.at(until_s)[None] if foot is None else np.asarray(foot)[None], traj.points[keep][::-1]])
     seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    return FootTrajectory(np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / RETRACE_SPEED_M_S, 1e-3))]), pts)
+    times = np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / FALLBACK_SPEED_M_S, 1e-3))])
+    return FootTrajectory(times, pts)

@@ -116,7 +116,6 @@ class PushGovernor:
         self._breakaway_lead = self.max_lead_m
         self._lead = self.max_lead_m
         self._ramping = False
-        self._holding = False  # held gently after it had moved (no ramp)
         self._anchor: tuple[float, FloatArray] | None = None
         self._saturated_since: float | None = None
         self._last: tuple[float, float] | None = None
@@ -137,7 +136,7 @@ class PushGovernor:
         ):
             return
         self._anchor, self._saturated_since, self._last = None, None, None
-        self._lead, self._ramping, self._holding = self._breakaway_lead, False, False
+        self._lead, self._ramping = self._breakaway_lead, False
 
     def _moved_m(self, foot: FloatArray, signed: bool = True) -> float:
         """How far the foot has moved from where it stopped: along the push when it is known
@@ -178,8 +177,7 @@ class PushGovernor:
         if self._anchor is None or self._moved_m(foot) > self.eps_m:
             if self._ramping:  # the object gave way at this lead: keep it while it slides
                 self._breakaway_lead = max(self._breakaway_lead, self._lead)
-            if self._ramping or self._holding:  # … or it goes on after a gentle hold
-                self._lead, self._ramping, self._holding = self._breakaway_lead, False, False
+                self._lead, self._ramping = self._breakaway_lead, False
             self._anchor, self._saturated_since = (now_s, np.array(foot)), None
         still = self.still_for(now_s) >= STILL_BEFORE_RAMP_S
         tilted = tilt_deg - self._tilt0 > self.tilt_margin_deg or tilt_rate > self.tilt_rate_deg_s
@@ -195,12 +193,7 @@ class PushGovernor:
             if still:
                 self._saturate(now_s, TILT_WHY if tilted else LIMIT_WHY)
         elif still and not ramp:
-            # back up to the hold lead (at the ramp's rate) after a back-off: a transient force (a
-            # shin grazing a tread nose reads 70–90 N at the foot) left the foot pressing with a
-            # millimetre of lead, 4 N, until the stall window called the object blocked. Pressing
-            # on to the tripod's limit instead added falls on the development seeds (2 → 5 of 120)
-            self._lead = min(self.hold_lead_m, self._lead + self.ramp_m_s * dt)
-            self._holding = True
+            self._lead = min(self._lead, self.hold_lead_m)
             self._saturate(now_s, "a stop after the object had moved")
         elif still and not self._ramping:  # it has just stopped: start gently, then ramp
             self._lead, self._ramping = min(self._lead, self.hold_lead_m), True

@@ -13,7 +13,7 @@ from hal.fake import open_fake_backend
 from hal.protocols import Robot
 from hal.types import WalkState, WalkStatus
 from pedipush.planning.executor import PHASES, Phase, TaskOutcome, TaskPlanExecutor
-from pedipush.planning.executor_motion import retrace, retrace_push
+from pedipush.planning.executor_motion import fallback_retreat, retrace
 from pedipush.planning.executor_ports import (
     Carried,
     ChainPush,
@@ -694,32 +694,18 @@ def test_climb_uses_the_corridor_past_objects_pushed_short() -> None:
     assert "climbing" in ex.transitions[-2].reason
 
 
-def test_a_retreat_from_a_held_push_retraces_the_push_and_the_approach() -> None:
-    pts = np.array([[1.2, 0.0, 0.3], [1.2, 0.0, 0.45], [1.5, 0.0, 0.45]])
-    approach = FootTrajectory(np.array([0.0, 0.5, 1.5]), pts)
-    push = FootTrajectory(np.array([0.0, 1.0, 2.0]), np.array([[1.5, 0.0, 0.45], [1.5, -0.1, 0.45], [1.5, -0.2, 0.45]]))
-    foot = np.array([1.5, -0.11, 0.46])  # held back near the push's middle
-    back = retrace_push(approach, push, foot)
-    assert np.allclose(back.points, [foot, push.points[1], push.points[0], *pts[::-1]])
-    assert np.all(np.diff(back.times_s) > 0)
-
-
-def test_a_foot_past_an_object_that_stayed_put_retraces_its_way_in() -> None:
-    """Development seeds (gen-200-0004): the foot went through a hollow frame's open side, the
-    frame stayed put, and the planned retreat (planned around the frame pushed ahead of the
-    foot) lifted the frame by its top bar until the tripod tipped. A foot at the planned
-    retreat's start with the object's face far behind it goes back the way it came."""
-    w, _oid = world_with_box(0.05)
-    tr = ScriptedTracker(w, [0.0])  # the object never moves
-    ex, _ = make(w, tr, Planner(), max_retries=0)
-    trace: list[tuple[Phase, np.ndarray | None]] = []
-    run(ex, tr, contact=False, trace=trace)
-    seg = ex.segment
-    assert seg is not None
-    retreat = [t for ph, t in trace if ph is Phase.RETREAT and t is not None]
-    # it ends at the rest foothold the approach left, by the engage point (not the planned path)
-    assert np.allclose(retreat[-1], seg.approach.points[0], atol=1e-3)
-    assert min(float(np.linalg.norm(p - seg.push.points[0])) for p in retreat) < 0.01
+def test_fallback_retreat_never_sweeps_down_across_a_tread_nose() -> None:
+    foot = np.array([1.58, -0.09, 0.49])  # held back on tread 2
+    rest = np.array([1.26, -0.04, 0.25])  # rest foothold on tread 1
+    traj = fallback_retreat(foot, rest, np.array([0.0, -1.0, 0.0]))
+    pts = traj.points
+    assert np.allclose(pts[0], foot) and np.allclose(pts[-1], rest)
+    high = max(foot[2], rest[2]) + 0.08
+    # the foot travels back (in x) only at the safe height, and comes down vertically at the rest spot
+    moving_back = np.flatnonzero(np.abs(np.diff(pts[:, 0])) > 1e-9)
+    assert all(pts[k, 2] == pytest.approx(high) and pts[k + 1, 2] == pytest.approx(high) for k in moving_back)
+    assert np.allclose(pts[-2, :2], rest[:2])
+    assert np.all(np.diff(traj.times_s) > 0)
 
 
 def test_a_stopped_approach_goes_back_the_way_it_came() -> None:

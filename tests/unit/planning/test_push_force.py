@@ -155,26 +155,3 @@ def test_a_foot_sliding_along_the_face_of_an_object_has_not_moved_it() -> None:
     gov.update(t, slid, 4400.0 * lead, 45.0, 0.0)
     assert gov.stalled_for(t) == pytest.approx(stalled)
     assert float(np.linalg.norm(gov.target(slid + np.array([0, 1.0, 0]), slid) - slid)) <= lead + 1e-9
-
-
-def test_a_held_push_recovers_its_lead_after_a_force_spike_and_goes_on_when_the_object_does() -> None:
-    """gen-100-0032 (development seeds): a can that had moved 0.11 m; the shin grazed a tread nose
-    and the foot's force estimate read 74 N for a moment. The back-off cut the lead to about a
-    millimetre, and the hold never restored it: the foot pressed at 4 N for the 5 s stall window
-    and the push ended 'blocked' with nothing in the can's way. After a spike the hold returns
-    to its lead, and a foot that moves on gets the full lead back."""
-    gov = governor()
-    gov.reset(0.0, PUSH_Y)
-    foot, t, leads = np.zeros(3), 0.0, []
-    while t < 2.0:
-        target = gov.target(foot + PUSH_Y, foot)
-        leads.append(float(np.linalg.norm(target - foot)))
-        spike = 0.3 <= t < 0.5  # the shin on the nose: the estimate reads far past the limit
-        gov.update(t, foot, 90.0 if spike else 400.0 * leads[-1], 45.0, 0.0, ramp=False)
-        t += 0.02
-    assert min(leads[20:26]) < 0.004  # backed off during the spike
-    assert leads[-1] == pytest.approx(0.008)  # then held at the hold lead again, not at the back-off's
-    foot = foot + 0.02 * PUSH_Y  # the object goes on under the hold lead's force
-    gov.update(t, foot, 400.0 * 0.008, 45.0, 0.0, ramp=False)
-    assert gov.stalled_for(t) == 0.0
-    assert float(np.linalg.norm(gov.target(foot + PUSH_Y, foot) - foot)) == pytest.approx(0.04)
