@@ -11,6 +11,7 @@ from pedipush.config import load_scene
 from pedipush.planning.foot_path_worlds import straight_primitive, world_from_scene
 from pedipush.planning.legs import (
     SHANK,
+    SHANK_RADIUS_M,
     BodyPose,
     UnreachableError,
     leg_fk,
@@ -18,6 +19,7 @@ from pedipush.planning.legs import (
     leg_knee,
     reach_margin,
     reach_margin_point,
+    shank_points,
 )
 from pedipush.planning.settings import PlanningConfig
 from pedipush.planning.settings_executor import ExecutorSettings
@@ -51,6 +53,22 @@ def test_pitched_body_pose_round_trips_and_the_scalar_reach_agrees() -> None:
     assert np.allclose(vec, [reach_margin_point("fl", body, tuple(p), CFG) for p in pts], atol=1e-9)
     # nose up (pitch < 0): a point straight ahead in the body frame lies above the body in odom
     assert body.to_odom([[0.5, 0.0, 0.0]])[0, 2] > body.z + 0.1
+
+
+def test_the_sampled_shank_reads_a_tread_nose_within_the_graze() -> None:
+    """gen-100-0032 (development seeds): a shin pressing tread 1's nose at 46 N read 3.5 mm clear
+    with 8 samples along the lower leg (the nose fell between two); exact, it was 0.3 mm. The
+    samples must read a nose the capsule touches, or just clears, at most 2.5 mm (under the 5 mm
+    graze) farther than it is."""
+    s = steep()
+    rng = np.random.default_rng(5)
+    body = BodyPose(0.95, -0.1, 0.0, 0.45, 0.0)
+    feet = np.column_stack([rng.uniform(1.35, 1.6, 3000), rng.uniform(0.0, 0.1, 3000), rng.uniform(0.2, 0.35, 3000)])
+    exact = shank_clearance(s, shank_points("fl", body, feet, 400)).min(axis=1)
+    sampled = shank_clearance(s, shank_points("fl", body, feet)).min(axis=1)
+    near = (exact >= SHANK_RADIUS_M) & (exact < SHANK_RADIUS_M + 0.01)  # the capsule touching or just clear
+    assert near.sum() > 20
+    assert float((sampled - exact)[near].max()) <= 0.0025
 
 
 def test_knee_is_one_shank_from_the_foot() -> None:
