@@ -512,17 +512,13 @@ class TaskPlanExecutor:
             force, limit = self._push_force(fb)
             testing = self._moved_in_task_m() < self.settings.partial_push_thresh_m  # not given way yet
             self._push.update(self._now, fb.foot_position, force, limit, fb.tilt_deg, ramp=testing)
-            tipped = self._push.tilt_change_deg(fb.tilt_deg) - self.settings.push_tilt_margin_deg
-            if (
-                tipped > self.settings.push_tilt_end_deg
-                or self._push.stalled_for(self._now) >= self.settings.stall_window_s
-            ):
+            tilt = self._push.tilt_change_deg(fb.tilt_deg)
+            tipping = tilt > self.settings.push_tilt_margin_deg + self.settings.push_tilt_end_deg
+            if tipping or self._push.stalled_for(self._now) >= self.settings.stall_window_s:
                 # a tilt that goes on past the margin with the force backed off is a tripod
                 # tipping over (development seeds: 8° to 40° within 0.6 s): the push ends now
                 moved = self._moved_in_task_m()
-                at = f"at {self._push.describe()}"
-                if tipped > self.settings.push_tilt_end_deg:
-                    at += f", the body tilted {self._push.tilt_change_deg(fb.tilt_deg):.1f}°"
+                at = f"at {self._push.describe()}" + (f", the body tilted {tilt:.1f}°" if tipping else "")
                 if not self._push.at_force:
                     # the lead ran out with the force far below the limit: the leg is at its reach
                     # (or touches with another link), the object was never pressed: no movability test
@@ -546,7 +542,7 @@ class TaskPlanExecutor:
                 self.tracker.mark_static(
                     oid,
                     f"push tipped the tripod {at}"
-                    if tipped > self.settings.push_tilt_end_deg
+                    if tipping
                     else f"push stalled in contact for {self.settings.stall_window_s:.1f} s {at}",
                 )
                 self._rec.outcome = TaskOutcome.MARKED_STATIC
