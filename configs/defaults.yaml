@@ -197,6 +197,9 @@ tracking:  # Association, ICP, prediction, object filter and failure-mode thresh
   # a partial view inside a fuller box (or the reverse): intersection over the smaller box
   containment_threshold: 0.6  # None: no containment matches
   containment_margin_m: 0.02  # both boxes grown by this for the containment test
+  # a target and a detection both still unmatched whose footprints overlap by this share of the smaller one
+  # are one object (objects never interpenetrate); None: no such matches
+  overlap_threshold: 0.3
   # fallback gate (objects with a pending prediction only): squared Mahalanobis distance of the detection
   # centre under the object filter, and the allowed box volume ratio
   gate_enabled: true  # False: IoU only, as in the method (e.g. for the baseline)

@@ -24,6 +24,9 @@ class TrackingConfig(BaseModel):
     # a partial view inside a fuller box (or the reverse): intersection over the smaller box
     containment_threshold: Annotated[float, Field(gt=0, le=1)] | None = 0.6  # None: no containment matches
     containment_margin_m: NonNeg = 0.02  # both boxes grown by this for the containment test
+    #: a target and a detection both still unmatched whose footprints overlap by this share of the
+    #: smaller one are one object (objects never interpenetrate); None: no such matches
+    overlap_threshold: Annotated[float, Field(gt=0, le=1)] | None = 0.3
     # fallback gate (objects with a pending prediction only): squared Mahalanobis distance of
     # the detection centre under the object filter, and the allowed box volume ratio
     gate_enabled: bool = True  # False: IoU only, as in the method (e.g. for the baseline)

@@ -11,9 +11,10 @@ from typing import Any, TypeVar, cast
 
 import numpy as np
 import numpy.typing as npt
+from scipy.optimize import linear_sum_assignment
 
 from pedipush.perception.boxes import seen_depth, stair_aligned_box
-from pedipush.tracking.association import GateTarget, associate
+from pedipush.tracking.association import Assignment, GateTarget, associate
 from pedipush.tracking.detection import Detection, union_box
 from pedipush.tracking.object_filter import ObjectFilter
 from pedipush.tracking.predictors import PushState, make_predictor
@@ -90,6 +91,49 @@ FRAGMENT_AREA = 0.5
 #: of that object, never a new one (development seeds, gen-100-0011: a frame's second cluster,
 #: 0.63 of the frame's footprint and half inside it, became a phantom that took the push's way)
 PIECE_COVER = 0.4
+
+
+#: once an object has been pushed, an unmatched cluster this close (footprint gap, m) to the view
+#: it matched in the same frame is a piece of that view when the two together are no larger than
+#: PIECE_UNION_MAX_M on each stair axis: a pushed, turned hollow frame is seen from a new side as
+#: two or three clusters of its bars (development seeds, gen-100-0013: 7.7 cm apart; gen-100-0023:
+#: three pieces), and each extra piece became an object in the push's way
+PIECE_GAP_M = 0.08
+#: ... the largest object footprint the scene distribution holds, turned (a 0.45 m crate at 20°)
+PIECE_UNION_MAX_M = 0.5
+
+
+def _rect_gap(a: FloatArray, b: FloatArray) -> float:
+    """Distance between two rectangles (x_lo, y_lo, x_hi, y_hi); 0 when they overlap."""
+    dx = max(0.0, max(a[0], b[0]) - min(a[2], b[2]))
+    dy = max(0.0, max(a[1], b[1]) - min(a[3], b[3]))
+    return float(np.hypot(dx, dy))
+
+
+def _overlap_pairs(
+    a: Assignment, rects: Sequence[FloatArray], det_rects: Sequence[FloatArray], threshold: float | None
+) -> tuple[list[tuple[int, int, str]], list[int], list[int]]:
+    """After association: a target and a detection both left unmatched whose footprints (stair
+    frame) overlap by ``threshold`` of the smaller one are the same object (objects never
+    interpenetrate), matched "overlap" by optimal assignment. A pushed frame re-seen 10 cm off its
+    model has IoU 0.19 with it: it became a second object over the first (development seeds,
+    gen-100-0023). Returns all pairs and the targets and detections still unmatched."""
+    pairs = list(a.pairs)
+    free_t, free_d = list(a.unmatched_targets), list(a.unmatched_detections)
+    if threshold is None or not free_t or not free_d:
+        return pairs, free_t, free_d
+    score = np.array(
+        [[max(_cover(det_rects[d], rects[t]), _cover(rects[t], det_rects[d])) for d in free_d] for t in free_t]
+    )
+    score[score < threshold] = 0.0
+    rows, cols = linear_sum_assignment(-score)
+    hit = [(free_t[r], free_d[c]) for r, c in zip(rows, cols, strict=True) if score[r, c] > 0]
+    pairs += [(t, d, "overlap") for t, d in hit]
+    return (
+        pairs,
+        [t for t in free_t if t not in {t for t, _ in hit}],
+        [d for d in free_d if d not in {d for _, d in hit}],
+    )
 
 
 def _fragment(det: OrientedBox, tracked: OrientedBox) -> bool:
@@ -191,7 +235,8 @@ class TrackingReport:
     """What one perception cycle changed."""
 
     stamp_s: float
-    matched: tuple[tuple[int, str], ...] = ()  # (object id, "iou" | "gate" | "during_push" | "partial")
+    #: (object id, "iou" | "containment" | "gate" | "overlap" | "during_push" | "partial")
+    matched: tuple[tuple[int, str], ...] = ()
     created: tuple[int, ...] = ()
     lost: tuple[tuple[int, str], ...] = ()  # reported once per loss, with the reason
     off_staircase: tuple[tuple[int, str], ...] = ()
@@ -234,7 +279,10 @@ class Tracker:
        ``containment_threshold`` (a face-only view inside a full box), then — only for an
        object with a pending push prediction and only if ``gate_enabled`` — the fallback
        gate: detection centre within χ² ``gate_chi2`` of the object filter, volume ratio ≥
-       ``gate_min_volume_ratio``.
+       ``gate_min_volume_ratio``. Then a target and a detection both still unmatched whose
+       footprints overlap by ``overlap_threshold`` of the smaller one are matched ("overlap":
+       objects never interpenetrate), and unmatched clusters beside the view a pushed object
+       matched join that view (PIECE_GAP_M, PIECE_UNION_MAX_M: a frame's bars seen apart).
     3. Match → ICP merge seeded by the predicted displacement (rejected ICP: the cloud restarts
        from the new view and the box is the detection's), box refit in the stair frame,
        filter update, status ``visible`` (``off_staircase`` when the box sits past an open
@@ -356,7 +404,7 @@ class Tracker:
             t.filter.predict()
         targets = [o.predicted_box or o.box for o in objs]
         rects = [_rect(b, self._stairs()) for b in targets]  # footprints in the stair frame
-        detections = self._split_grown(self._split_merged(detections, rects), tracks, targets, rects)
+        detections, cut = self._split_grown(self._split_merged(detections, rects), tracks, targets, rects)
         gates = [
             GateTarget(t.filter.mean, t.filter.covariance)
             if self.cfg.gate_enabled and (t.pending is not None or t.push is not None)
@@ -375,11 +423,16 @@ class Tracker:
             self.cfg.containment_threshold,
             self.cfg.containment_margin_m,
         )
-        for ti, di, how in a.pairs:
-            self._visual_update(objs[ti], tracks[ti], targets[ti], detections[di], how, stamp_s, rep)
-        for di in a.unmatched_detections:
+        pairs, free_t, free_d = _overlap_pairs(
+            a, rects, [_rect(d.box, self._stairs()) for d in detections], self.cfg.overlap_threshold
+        )
+        views, unmatched = self._join_pieces(detections, pairs, [d for d in free_d if d not in cut], tracks)
+        unmatched = sorted(unmatched + [d for d in free_d if d in cut])
+        for ti, di, how in pairs:
+            self._visual_update(objs[ti], tracks[ti], targets[ti], views[di], how, stamp_s, rep)
+        for di in unmatched:
             self._new_object(detections[di], stamp_s, rep)
-        for ti in a.unmatched_targets:
+        for ti in free_t:
             self._missed(objs[ti], tracks[ti], targets[ti], sensor_pose, rep)
         return rep.freeze(stamp_s)
 
@@ -413,13 +466,57 @@ class Tracker:
                 out.append(Detection(box, pts))  # its primitives were the merged box's: the object keeps its own
         return out
 
+    def _join_pieces(
+        self,
+        detections: Sequence[Detection],
+        pairs: Sequence[tuple[int, int, str]],
+        unmatched: Sequence[int],
+        tracks: Sequence[_Track],
+    ) -> tuple[list[Detection], list[int]]:
+        """Unmatched clusters within PIECE_GAP_M of the view a pushed object matched, and no larger
+        with it than PIECE_UNION_MAX_M, join that view (nearest first; a view keeps joining
+        pieces while they fit): the object's points, never a new object in its own way.
+        Returns the detections (joined views replaced) and the clusters still unmatched."""
+        s = self._stairs()
+        views = list(detections)
+        owners = [di for ti, di, _ in pairs if tracks[ti].pushed and tracks[ti].push is None]
+        rects = {di: _rect(views[di].box, s) for di in owners}
+        left: list[int] = []
+        for dj in sorted(
+            unmatched,
+            key=lambda d: min((_rect_gap(_rect(detections[d].box, s), r) for r in rects.values()), default=np.inf),
+        ):
+            piece = _rect(detections[dj].box, s)
+            fits = []
+            for di, r in rects.items():
+                union = np.concatenate([np.minimum(r[:2], piece[:2]), np.maximum(r[2:], piece[2:])])
+                if _rect_gap(r, piece) <= PIECE_GAP_M and (union[2:] - union[:2]).max() <= PIECE_UNION_MAX_M:
+                    fits.append((_rect_gap(r, piece), di))
+            if not fits:
+                left.append(dj)
+                continue
+            di = min(fits)[1]
+            view, extra = views[di], detections[dj]
+            log.debug(
+                "cluster %s joins the view %s of a pushed object (%.3f m apart)",
+                np.round(extra.box.size, 2).tolist(),
+                np.round(view.box.size, 2).tolist(),
+                min(fits)[0],
+            )
+            # its primitives were the view's alone: the object's are traced again from its model
+            views[di] = Detection(
+                union_box(view.box, extra.box), np.vstack([view.points, extra.points]), view.static, view.reason
+            )
+            rects[di] = _rect(views[di].box, s)
+        return views, sorted(left)
+
     def _split_grown(
         self,
         detections: Sequence[Detection],
         tracks: Sequence[_Track],
         targets: Sequence[OrientedBox],
         rects: Sequence[FloatArray],
-    ) -> list[Detection]:
+    ) -> tuple[list[Detection], set[int]]:
         """A view of one tracked object that holds a neighbour too (an object pushed against it,
         or one the tracker lost) is cut to the object; the rest is a detection of its own (it may
         match the neighbour, or be a new object) or, a sliver, dropped. A pushed object's view
@@ -429,9 +526,11 @@ class Tracker:
         prediction put the object.
         Before any push, a view past the object's box may show faces not seen before: it is cut
         to the box (plus GROWN_CUT_MARGIN_M) only when most of the points past it lie in another
-        tracked object's box. ``rects``: the targets' footprints (:func:`_rect`)."""
+        tracked object's box. ``rects``: the targets' footprints (:func:`_rect`). Returns the
+        detections and the indices of the parts cut off (foreign to the object: never joined back)."""
         s = self._stairs()
         out: list[Detection] = []
+        cut: set[int] = set()
         for det in detections:
             outer = _rect(det.box, s)
             owners = [i for i, t in enumerate(tracks) if t.push is None and _cover(rects[i], outer) >= MERGED_COVER]
@@ -460,8 +559,9 @@ class Tracker:
                 "kept as a detection of their own" if big else "dropped",
             )
             if big and part is not None:
+                cut.add(len(out))
                 out.append(Detection(part, rest))
-        return out
+        return out, cut
 
     def _footprint_bounded(
         self, t: _Track, box: OrientedBox, view: OrientedBox, cloud: FloatArray

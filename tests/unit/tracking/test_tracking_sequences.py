@@ -238,6 +238,75 @@ def test_a_pushed_object_seen_in_one_cluster_with_its_neighbour_keeps_its_size()
     assert len(others) == 1 and np.linalg.norm(others[0].box.center[:2] - can.center[:2]) < 0.03
 
 
+def _cut(det: Detection, keep: np.ndarray) -> Detection:
+    pts = det.points[keep]
+    return Detection(stair_aligned_box(pts, STAIRS)[0], pts)
+
+
+def test_pieces_of_a_pushed_object_seen_apart_join_its_view() -> None:
+    """gen-100-0013 / 0023 (development seeds): a pushed hollow frame, turned, was seen from a new
+    side as two or three clusters of its bars, 3–8 cm apart; the one its box matched updated it,
+    each other piece became an object in the push's way. Now the pieces join the matched view."""
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    pose = sensor_pose()
+    oid, moved = _pushed(w, tr, pose, box_at(0.0), 0.2)
+    full = detect(moved, pose, seed=5)
+    lat = STAIRS.to_stair(full.points)[:, 1] - STAIRS.to_stair(moved.center[None, :])[0, 1]
+    near, far = _cut(full, lat > 0.0), _cut(full, lat < -0.06)  # a 6 cm gap between the pieces
+    rep = tr.update([near, far], 1.0, pose)
+    assert not rep.created and [o.id for o in w.objects()] == [oid]
+    box = w.get(oid).box
+    assert np.linalg.norm(box.center[:2] - moved.center[:2]) < 0.03 and box.size[1] > moved.size[1] - 0.03
+
+
+def test_a_cluster_beside_an_unpushed_object_is_still_a_new_object() -> None:
+    """The joining is for pushed objects only: beside one that has not moved, a cluster 6 cm away
+    is a neighbour (objects stand that close on a tread)."""
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    pose = sensor_pose()
+    for k in range(3):
+        tr.update([detect(box_at(0.0), pose, seed=k)], 0.1 * k, pose)
+    rep = tr.update(
+        [detect(box_at(0.0), pose, seed=4), detect(box_at(-0.16, size=np.array([0.2, 0.12, 0.2])), pose, seed=5)],
+        1.0,
+        pose,
+    )
+    assert len(rep.created) == 1 and len(w.objects()) == 2
+
+
+def test_a_cluster_over_an_unmatched_object_is_that_object() -> None:
+    """gen-100-0023: a frame tracked as a 0.14 × 0.34 m box was re-seen as a 0.21 m square 10 cm
+    deeper: IoU 0.19, containment 0.34, so unmatched, and the cluster became a second object
+    over the first. Objects never interpenetrate: 0.3 of the smaller footprint shared makes it
+    the object."""
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    pose = sensor_pose()
+    model = box_at(-0.08, 0.15, np.array([0.14, 0.34, 0.19]))
+    for k in range(3):
+        tr.update([detect(model, pose, seed=k)], 0.1 * k, pose)
+    (obj,) = w.objects()
+    view = box_at(-0.01, 0.26, np.array([0.21, 0.21, 0.19]))
+    rep = tr.update([detect(view, pose, seed=6)], 1.0, pose)
+    assert not rep.created and (obj.id, "overlap") in rep.matched and [o.id for o in w.objects()] == [obj.id]
+    assert w.get(obj.id).box.center[0] > obj.box.center[0] + 0.03  # moved towards the view
+
+
+def test_a_cluster_over_an_unmatched_object_below_the_overlap_share_is_new() -> None:
+    """... and with overlap matching off (``overlap_threshold: null``) the same view is a new object:
+    the rule above is what keeps it out."""
+    w = world()
+    tr = Tracker(w, TrackingConfig(overlap_threshold=None), CAMERA)
+    pose = sensor_pose()
+    model = box_at(-0.08, 0.15, np.array([0.14, 0.34, 0.19]))
+    for k in range(3):
+        tr.update([detect(model, pose, seed=k)], 0.1 * k, pose)
+    rep = tr.update([detect(box_at(-0.01, 0.26, np.array([0.21, 0.21, 0.19])), pose, seed=6)], 1.0, pose)
+    assert len(rep.created) == 1
+
+
 def test_a_pushed_object_does_not_grow_by_small_steps() -> None:
     """A pushed can grew from 0.14 to 0.28 m along the stairs by small steps (gen-200-0016): each
     view a little past the model (smeared, misregistered points), the model their union. Here
