@@ -154,34 +154,39 @@ def achievable_gap_m(stairs: StaircaseSpec, objects: Sequence[ObjectSpec]) -> fl
     """Widest lateral band of the treads that clearing can leave free: each movable object left
     where it is or pushed to the end of a primitive (against the wall, or at the open edge:
     primitives keep objects on the treads), objects on one tread pushed the same way side by side
-    with the primitives' clearance between them; rocks stay where they are (an object is not
-    stopped by a rock on its way: rare, and only ever in the robot's favour here)."""
+    with the primitives' clearance between them. On one tread an object cannot pass another: a
+    rock there stops an object pushed towards it, the primitives' clearance short of it (the
+    development seeds' gen-200-0027: a frame could only reach the right wall through a rock, and a
+    climb was expected that no clearing allows)."""
     half = stairs.width_m / 2
     spans = [(float(fp[:, 1].min()), float(fp[:, 1].max())) for fp in map(object_footprint, objects)]
-    rocks = [sp for o, sp in zip(objects, spans, strict=True) if o.kind is ObjectKind.ROCK]
+    rocks = [(o.step, sp) for o, sp in zip(objects, spans, strict=True) if o.kind is ObjectKind.ROCK]
     movable = [(o.step, sp) for o, sp in zip(objects, spans, strict=True) if o.kind is not ObjectKind.ROCK]
     best = 0.0
     for choice in itertools.product((0, 1, -1), repeat=len(movable)):  # stay, to +y (left), to −y
-        # on one tread an object cannot pass another: from −y to +y, those pushed to −y, then
-        # those that stay, then those pushed to +y
+        # from −y to +y on one tread: those pushed to −y, then those that stay, then those pushed to +y
         order = sorted(zip(movable, choice, strict=True), key=lambda m: (m[0][0], m[0][1][0]))
         if any(a[0][0] == b[0][0] and a[1] > b[1] for a, b in itertools.pairwise(order)):
             continue
-        lo, hi = -half, half
-        stacked: dict[tuple[int, int], float] = {}
-        placed = list(rocks)
-        for (step, sp), side in zip(movable, choice, strict=True):
-            if side == 0:
-                placed.append(sp)
-            else:
-                prev = stacked.get((step, side))
-                stacked[(step, side)] = sp[1] - sp[0] + (0.0 if prev is None else prev + PRIMITIVE_CLEARANCE_M)
-        for (_, side), width in stacked.items():
-            if side > 0:
-                hi = min(hi, half - width)
-            else:
-                lo = max(lo, -half + width)
-        best = max([best] + [b - a for a, b in free_gaps(lo, hi, placed)])
+        placed = [sp for _, sp in rocks] + [sp for (_, sp), side in zip(movable, choice, strict=True) if side == 0]
+        for step in {st for st, _ in movable}:
+            for side in (1, -1):
+                stops = [sp for st, sp in rocks if st == step]
+                # nearest the side first: each one stops at the side, a rock, or the one before it
+                movers = sorted(
+                    (sp for (st, sp), c in zip(movable, choice, strict=True) if st == step and c == side),
+                    key=lambda sp: -side * sp[0],
+                )
+                for lo, hi in movers:
+                    if side > 0:
+                        end = min([half] + [a - PRIMITIVE_CLEARANCE_M for a, _ in stops if a >= hi - 1e-9])
+                        new = (end - (hi - lo), end) if end >= hi else (lo, hi)
+                    else:
+                        end = max([-half] + [b + PRIMITIVE_CLEARANCE_M for _, b in stops if b <= lo + 1e-9])
+                        new = (end, end + (hi - lo)) if end <= lo else (lo, hi)
+                    placed.append(new)
+                    stops.append(new)
+        best = max([best] + [b - a for a, b in free_gaps(-half, half, placed)])
     return best
 
 

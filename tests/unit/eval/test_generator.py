@@ -230,3 +230,17 @@ def test_achievable_gap_keeps_rocks_where_they_lie() -> None:
     rock = _box(2, 0.0, 0.2, ObjectKind.ROCK)  # leaves 0.5 m each side: too narrow for 0.56 m
     assert achievable_gap_m(stairs, [rock]) == pytest.approx(0.5)
     assert not expect_climb(stairs, [rock, _box(1, 0.4, 0.1)])
+
+
+def test_achievable_gap_an_object_cannot_pass_a_rock_on_its_tread() -> None:
+    """gen-200-0027 (development seeds): a 0.41 m frame and a rock on one tread of a 1.18 m
+    staircase. Pushed to the wall beyond the rock it would leave 0.77 m, but it cannot pass the
+    rock: it stops 3 cm short of it, and every clearing leaves less than the robot's corridor."""
+    stairs = StaircaseSpec(steps=4, rise_m=0.17, run_m=0.3, width_m=1.2, sides=Sides.WALLED)
+    rock = _box(2, -0.35, 0.2, ObjectKind.ROCK)  # −0.45 … −0.25
+    frame = _box(2, 0.2, 0.4)  # 0.0 … 0.4
+    # to +y: 0.2 … 0.6, free −0.25 … 0.2 (0.45); to −y it stops at −0.22 … 0.18, free 0.18 … 0.6 (0.42)
+    assert achievable_gap_m(stairs, [rock, frame]) == pytest.approx(0.45)
+    assert not expect_climb(stairs, [rock, frame])
+    # on the tread above, nothing stops it: to −y (−0.6 … −0.2) it leaves −0.2 … 0.6
+    assert achievable_gap_m(stairs, [rock, _box(3, 0.2, 0.4)]) == pytest.approx(0.8)
