@@ -319,6 +319,13 @@ executor:
   # retry pushes at the object's top edge. Dev seeds: the foot at 7 cm went through the open side of hollow
   # frames (bars at the edges only) with 0–4 N, in 5 of 10 partial pushes
   push_miss_force_n: 5.0
+  # a retreat whose foot is held above its path (by this much, m) while it presses down on something (the
+  # estimated force's downward part above this, N) ends at once: the controller's own return (up, back over
+  # the foothold, down) takes the foot home. Dev seeds, gen-200-0004: the retreat lowered the foot onto a
+  # frame's top bar and kept lowering its target 13 cm below it; the foot pressed 240 N into the frame and the
+  # tripod fell
+  retreat_press_force_n: 25.0
+  retreat_press_lag_m: 0.02
   observe_timeout_s: 3.0  # wait this long for a post-push visual update
   walk_timeout_s: 40.0  # one walk (a leg of a route) must finish within this (s)
   climb_timeout_s: 90.0  # the climb walk must finish within this (s)

@@ -593,14 +593,31 @@ class TaskPlanExecutor:
         if self._retreat is None:
             self._retreat = self._retreat_path()
         traj = self._retreat
-        self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, traj.at(self._elapsed))
-        if self._elapsed >= traj.duration_s:
+        target = traj.at(self._elapsed)
+        self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, target)
+        pressed = self._retreat_pressed(target)
+        if self._elapsed >= traj.duration_s or pressed:
             self._retreat = None
             if self._push_open:
                 self._push_open = False
                 self._end_push()
             self.request = ControlRequest(ControlMode.STAND)
-            self._go(Phase.STAND_DOWN, "foot back at the safe stance")
+            self._go(Phase.STAND_DOWN, pressed or "foot back at the safe stance")
+
+    def _retreat_pressed(self, target: FloatArray) -> str:
+        """Why the retreat ends before its path does, or "": the foot held above its target while
+        it presses down on something (an object's top, a tread nose the path did not expect)."""
+        fb, s = self.feedback, self.settings
+        if fb.foot_force is None or fb.foot_position is None:
+            return ""
+        down = -float(fb.foot_force[2])
+        above = float(fb.foot_position[2] - target[2])
+        if down < s.retreat_press_force_n or above < s.retreat_press_lag_m:
+            return ""
+        return (
+            f"the retreating foot pressed {down:.0f} N down on something {above * 100:.0f} cm above its path; "
+            "the controller's return takes it home"
+        )
 
     def _retreat_path(self) -> FootTrajectory:
         """The planned return path, or :func:`fallback_retreat` when the foot is not where that

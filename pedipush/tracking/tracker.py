@@ -611,7 +611,7 @@ class Tracker:
             rep.matched.append((obj.id, "during_push"))
             return
         view = det.box
-        det = self._depth_bounded(t, self._height_bounded(obj, t, det))
+        det = self._depth_bounded(t, self._height_bounded(obj, t, det), target)
         seed = target.center - obj.box.center
         merge = merge_cloud(obj.cloud, det.points, seed, self.cfg)
         if merge.accepted:
@@ -718,12 +718,16 @@ class Tracker:
         )
         return replace(det, box=box, points=pts)
 
-    def _depth_bounded(self, t: _Track, det: Detection) -> Detection:
+    def _depth_bounded(self, t: _Track, det: Detection, model: OrientedBox | None = None) -> Detection:
         """A view whose top the camera could not see has a guessed depth (perception completes it
         up to the lateral size); once a view that saw the top showed how deep the object is, the
         guess gives way to it: the completed back is cut to that depth (never into the view's own
         points). Otherwise the model box, a union with every view, keeps the guess, and views that
-        alternate between seeing the top and not make it jump by the difference."""
+        alternate between seeing the top and not make it jump by the difference.
+        Without a measured depth, a guess is laid behind the front face of the object's ``model``
+        box, not the view's: a view of a hollow frame's far bars alone (its front bars hidden by
+        the tread nose) looks like a front face 20 cm deeper, and its guess grew the frame's model
+        from 0.28 to 0.55 m along the stairs (development seeds, gen-100-0025)."""
         s = self._stairs()
         if s is None or len(det.points) == 0:
             return det
@@ -733,13 +737,19 @@ class Tracker:
             if top_seen:
                 t.depth_m = max(t.depth_m or 0.0, view)
             return det
-        if t.depth_m is None or view <= t.depth_m + COMPLETED_DEPTH_TOL_M:
+        if t.depth_m is not None:
+            depth = max(shown, t.depth_m)
+        elif model is not None:
+            front = float(_rect(det.box, s)[0])
+            depth = max(shown, float(_rect(model, s)[0]) + view - front)
+        else:
             return det
-        depth = max(shown, t.depth_m)
+        if view <= depth + COMPLETED_DEPTH_TOL_M:
+            return det
         axis = np.array([np.cos(det.box.yaw), np.sin(det.box.yaw), 0.0])  # completion extends +x
         center = det.box.center + axis * (depth - view) / 2  # the front face stays
         size = np.array([depth, det.box.size[1], det.box.size[2]])
-        log.debug("object view: completed depth %.2f m cut to the %.2f m seen", view, depth)
+        log.debug("object view: completed depth %.2f m cut to %.2f m", view, depth)
         return replace(det, box=OrientedBox(center, size, det.box.yaw))
 
     def _new_object(self, det: Detection, stamp_s: float, rep: _Report) -> None:

@@ -172,9 +172,11 @@ def run(
     approach_force_n: float = 0.0,
     trace: list[tuple[Phase, np.ndarray | None]] | None = None,
     push_tilt_deg_s: float = 0.0,
+    retreat_floor_above_end_m: float | None = None,
 ) -> None:
     """Plays the control task: walks via the robot, reports contact and stance feedback
-    (``trace`` collects each tick's phase and foot target)."""
+    (``trace`` collects each tick's phase and foot target; ``retreat_floor_above_end_m``: within
+    15 cm of its path's end the retreating foot meets something this far above it and presses)."""
     robot = ROBOTS[ex]
     t = 0.0
     walk_id = 0
@@ -193,6 +195,14 @@ def run(
         if foot is not None and not foot_moves and ex.phase is Phase.PUSH:
             foot = tracker.prim.contact_at(foot_stops_at_m) if tracker.prim else foot
         pressing = contact and ex.phase is Phase.PUSH
+        force = None
+        if retreat_floor_above_end_m is not None and ex.phase is Phase.RETREAT and foot is not None:
+            assert ex.segment is not None
+            end = ex.segment.retreat.points[-1]
+            floor = float(end[2]) + retreat_floor_above_end_m
+            if foot[2] < floor and np.linalg.norm(foot[:2] - end[:2]) < 0.15:  # held on it, pressed down the more the target sinks below it
+                force = np.array([0.0, 0.0, -2000.0 * (floor - float(foot[2]))])
+                foot = np.array([foot[0], foot[1], floor])
         if approach_contact_m is not None and ex.phase is Phase.APPROACH and ex.segment is not None:
             # something touches the leg once this much of the approach path is left
             pressing = ex.segment.approach.remaining_m(t - ex.phase_started_s) < approach_contact_m
@@ -204,7 +214,9 @@ def run(
             in_contact=pressing,
             foot_position=foot,
             # a foot held by an immovable object presses at the limit (the estimator's force)
-            foot_force=(
+            foot_force=force
+            if force is not None
+            else (
                 np.array([0.0, 0.0, approach_force_n])
                 if pressing and ex.phase is Phase.APPROACH
                 else tracker.prim.direction_vec * push_force_n
@@ -357,6 +369,35 @@ def test_a_push_that_tips_the_tripod_ends_at_once() -> None:
     assert end.target is Phase.RETREAT and end.t_s - ex.transitions[i].t_s < 0.7  # 6° at 10°/s
     assert ex.records[0].outcome is TaskOutcome.MARKED_STATIC
     assert "tipped the tripod" in w.get(oid).movability_reason
+
+
+def test_a_retreat_that_presses_down_on_something_hands_the_foot_to_the_controller() -> None:
+    """gen-200-0004 (development seeds): the retreat lowered the foot onto a frame's top bar and
+    went on lowering its target, 13 cm below the foot at the end; the foot pressed 240 N into
+    the frame and the tripod fell. A retreating foot held 2 cm above its path while pressing down
+    25 N ends the retreat: the controller's own return (up, back, down) takes it home."""
+    w, _ = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner())
+    trace: list[tuple[Phase, np.ndarray | None]] = []
+    run(ex, tr, retreat_floor_above_end_m=0.05, trace=trace)
+    ends = [t for t in ex.transitions if t.target is Phase.STAND_DOWN]
+    assert ends and "pressed" in ends[0].reason and "controller's return" in ends[0].reason
+    assert ex.records[0].outcome is TaskOutcome.CLEARED
+    # it ended on the first tick that pressed, well before its path's end
+    assert ex.segment is not None
+    end = ex.segment.retreat.points[-1]
+    last = [tgt for ph, tgt in trace if ph is Phase.RETREAT and tgt is not None][-1]
+    assert np.linalg.norm(last[:2] - end[:2]) > 0.1
+
+
+def test_a_retreat_on_its_path_runs_to_its_end() -> None:
+    w, _ = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, Planner())
+    run(ex, tr)
+    assert all("pressed" not in t.reason for t in ex.transitions)
+    assert any(t.reason == "foot back at the safe stance" for t in ex.transitions)
 
 
 def test_stall_after_the_object_gave_way_is_a_blocked_push_not_a_static_object() -> None:

@@ -243,3 +243,32 @@ def test_a_completed_depth_gives_way_to_the_depth_a_view_of_the_top_showed() -> 
         tr.update([_view(true, low, k)], 0.1 * k, low)
     (obj,) = w.objects()
     assert obj.box.size[0] > 0.25  # nothing measured its depth: the guess stands
+
+
+def test_a_completed_view_of_far_bars_alone_keeps_the_model_front() -> None:
+    """gen-100-0025 (development seeds): a hollow frame seen first as its front and far bars, then,
+    the robot closer, as its far bars alone (the front bars below the tread nose). Perception
+    completes each view's depth up to its lateral size behind its nearest face; the far bars'
+    guess lay 20 cm behind the frame's, and the model grew from 0.28 to 0.55 m along the stairs.
+    The guess is laid behind the model's front face instead."""
+    low = sensor_pose(body_z=0.15)
+    front = box_at(0.0, x_stair=0.02, size=np.array([0.02, 0.2, 0.2]))
+    far = box_at(0.0, x_stair=0.09, size=np.array([0.02, 0.2, 0.2]))
+
+    def view(boxes: list[OrientedBox], seed: int) -> Detection:
+        rng = np.random.default_rng(seed)
+        pts = np.vstack([surface_cloud(b, low, 1000, rng=rng) for b in boxes])
+        return Detection(stair_aligned_box(pts, STAIRS, 0.0, sensor_z=float(low[2, 3]))[0], pts)
+
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    for k in range(3):
+        tr.update([view([front, far], k)], 0.1 * k, low)
+    (obj,) = w.objects()
+    back0 = float(STAIRS.to_stair(obj.box.corners())[:, 0].max())
+    alone = view([far], 9)
+    assert float(STAIRS.to_stair(alone.box.corners())[:, 0].max()) > back0 + 0.05  # its own guess: further back
+    for k in range(3):
+        tr.update([view([far], 10 + k)], 1.0 + 0.1 * k, low)
+    (obj,) = w.objects()
+    assert float(STAIRS.to_stair(obj.box.corners())[:, 0].max()) < back0 + 0.02
