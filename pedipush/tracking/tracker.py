@@ -101,6 +101,11 @@ PIECE_COVER = 0.4
 PIECE_GAP_M = 0.08
 #: ... the largest object footprint the scene distribution holds, turned (a 0.45 m crate at 20°)
 PIECE_UNION_MAX_M = 0.5
+#: an unmatched cluster shorter than this along and across the stairs (m) never becomes an object:
+#: the smallest the robot handles is a 12 cm can, and such clusters were a frame's lone corner bar
+#: or a sliver beside a pushed can, taken for objects in the push's way (development seeds,
+#: gen-100-0059: 4 × 4 cm; gen-200-0043: 7 × 6 cm). It may still update a tracked object.
+MIN_NEW_OBJECT_M = 0.08
 
 
 def _rect_gap(a: FloatArray, b: FloatArray) -> float:
@@ -760,6 +765,9 @@ class Tracker:
                     log.debug("cluster next to object %d under push ignored", oid)
                     return
         det_rect = _rect(det.box, self._stairs())
+        if max(det_rect[2] - det_rect[0], det_rect[3] - det_rect[1]) < MIN_NEW_OBJECT_M:
+            log.debug("cluster %s too small for an object: not created", np.round(det.box.size, 2).tolist())
+            return
         for obj in self.world.objects():
             # a piece of an object its detection left out (DBSCAN split a face off at a gap in
             # the cloud): its centre lies in the object's box, and it is the smaller of the two;

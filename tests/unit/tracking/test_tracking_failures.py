@@ -272,3 +272,16 @@ def test_a_completed_view_of_far_bars_alone_keeps_the_model_front() -> None:
         tr.update([view([far], 10 + k)], 1.0 + 0.1 * k, low)
     (obj,) = w.objects()
     assert float(STAIRS.to_stair(obj.box.corners())[:, 0].max()) < back0 + 0.02
+
+
+def test_a_cluster_smaller_than_any_object_is_never_a_new_object() -> None:
+    """gen-100-0059 (development seeds): a frame's lone corner bar, a 4 × 4 cm cluster 20 cm tall,
+    became an object in the push's way. The smallest object the robot handles is a 12 cm can: a
+    cluster under 8 cm along and across is a piece, never a new object; a 12 cm one is new."""
+    pose = sensor_pose()
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    bar = detect(box_at(0.0, size=np.array([0.04, 0.04, 0.2])), pose, seed=1)
+    assert not tr.update([bar], 0.0, pose).created and not w.objects()
+    can = detect(box_at(0.0, size=np.array([0.12, 0.12, 0.2])), pose, seed=2)
+    assert len(tr.update([can], 0.1, pose).created) == 1
