@@ -200,7 +200,9 @@ def run(
             assert ex.segment is not None
             end = ex.segment.retreat.points[-1]
             floor = float(end[2]) + retreat_floor_above_end_m
-            if foot[2] < floor and np.linalg.norm(foot[:2] - end[:2]) < 0.15:  # held on it, pressed down the more the target sinks below it
+            if (
+                foot[2] < floor and np.linalg.norm(foot[:2] - end[:2]) < 0.15
+            ):  # held on it, pressed down the more the target sinks below it
                 force = np.array([0.0, 0.0, -2000.0 * (floor - float(foot[2]))])
                 foot = np.array([foot[0], foot[1], floor])
         if approach_contact_m is not None and ex.phase is Phase.APPROACH and ex.segment is not None:
