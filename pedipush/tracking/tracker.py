@@ -289,7 +289,8 @@ class Tracker:
        objects never interpenetrate), and unmatched clusters beside the view a pushed object
        matched join that view (PIECE_GAP_M, PIECE_UNION_MAX_M: a frame's bars seen apart).
     3. Match → ICP merge seeded by the predicted displacement (rejected ICP: the cloud restarts
-       from the new view and the box is the detection's), box refit in the stair frame,
+       from the new view and the box is the detection's; a view under half the model's footprint
+       of an object no push has moved is matched but kept out of the model), box refit in the stair frame,
        filter update, status ``visible`` (``off_staircase`` when the box sits past an open
        edge), prediction error recorded. Unmatched cluster → new object.
     4. Unmatched object: not counted while a push is on it. Target out of view (camera model
@@ -431,8 +432,7 @@ class Tracker:
         pairs, free_t, free_d = _overlap_pairs(
             a, rects, [_rect(d.box, self._stairs()) for d in detections], self.cfg.overlap_threshold
         )
-        views, unmatched = self._join_pieces(detections, pairs, [d for d in free_d if d not in cut], tracks)
-        unmatched = sorted(unmatched + [d for d in free_d if d in cut])
+        views, unmatched = self._join_pieces(detections, pairs, free_d, cut, tracks)
         for ti, di, how in pairs:
             self._visual_update(objs[ti], tracks[ti], targets[ti], views[di], how, stamp_s, rep)
         for di in unmatched:
@@ -476,19 +476,21 @@ class Tracker:
         detections: Sequence[Detection],
         pairs: Sequence[tuple[int, int, str]],
         unmatched: Sequence[int],
+        cut: set[int],
         tracks: Sequence[_Track],
     ) -> tuple[list[Detection], list[int]]:
         """Unmatched clusters within PIECE_GAP_M of the view a pushed object matched, and no larger
         with it than PIECE_UNION_MAX_M, join that view (nearest first; a view keeps joining
-        pieces while they fit): the object's points, never a new object in its own way.
+        pieces while they fit): the object's points, never a new object in its own way. Parts
+        ``cut`` off a view as foreign (:meth:`_split_grown`) never join back.
         Returns the detections (joined views replaced) and the clusters still unmatched."""
         s = self._stairs()
         views = list(detections)
         owners = [di for ti, di, _ in pairs if tracks[ti].pushed and tracks[ti].push is None]
         rects = {di: _rect(views[di].box, s) for di in owners}
-        left: list[int] = []
+        left = [d for d in unmatched if d in cut]
         for dj in sorted(
-            unmatched,
+            (d for d in unmatched if d not in cut),
             key=lambda d: min((_rect_gap(_rect(detections[d].box, s), r) for r in rects.values()), default=np.inf),
         ):
             piece = _rect(detections[dj].box, s)
