@@ -289,8 +289,7 @@ class Tracker:
        objects never interpenetrate), and unmatched clusters beside the view a pushed object
        matched join that view (PIECE_GAP_M, PIECE_UNION_MAX_M: a frame's bars seen apart).
     3. Match → ICP merge seeded by the predicted displacement (rejected ICP: the cloud restarts
-       from the new view and the box is the detection's; a view under half the model's footprint
-       of an object no push has moved is matched but kept out of the model), box refit in the stair frame,
+       from the new view and the box is the detection's), box refit in the stair frame,
        filter update, status ``visible`` (``off_staircase`` when the box sits past an open
        edge), prediction error recorded. Unmatched cluster → new object.
     4. Unmatched object: not counted while a push is on it. Target out of view (camera model
@@ -617,21 +616,6 @@ class Tracker:
         if t.push is not None:  # the foot is on it: proprioception is authoritative until it ends
             rep.matched.append((obj.id, "during_push"))
             return
-        if t.pending is None and _fragment(det.box, obj.box):
-            # a partial view (under half the model's footprint: a sliver at the image border or
-            # half hidden by a leg, a frame's far bars alone) of an object no push has moved says
-            # it is there, not where its other faces are: the model stays as it was. Merged, such
-            # views crept a frame's model 19 cm back in 14 s, each ICP accepted (development
-            # seeds, gen-100-0025)
-            log.debug(
-                "object %d: partial view %s of %s kept out of its model",
-                obj.id,
-                np.round(det.box.size, 2).tolist(),
-                np.round(obj.box.size, 2).tolist(),
-            )
-            self.world.update_object(obj.id, "partial_view", last_seen_s=stamp_s)
-            rep.matched.append((obj.id, "partial"))
-            return
         view = det.box
         det = self._depth_bounded(t, self._height_bounded(obj, t, det), target)
         seed = target.center - obj.box.center
@@ -646,6 +630,18 @@ class Tracker:
             merge = replace(merge, cloud=cloud)
         else:
             rep.rejected.append(obj.id)
+            if t.pending is None and _fragment(det.box, obj.box):
+                # a sliver ICP cannot place (at the image border, half hidden by a leg) says the
+                # object is there but not where its faces are: the model stays as it was
+                log.debug(
+                    "object %d: partial view %s of %s kept out of its model",
+                    obj.id,
+                    np.round(det.box.size, 2).tolist(),
+                    np.round(obj.box.size, 2).tolist(),
+                )
+                self.world.update_object(obj.id, "partial_view", last_seen_s=stamp_s)
+                rep.matched.append((obj.id, "partial"))
+                return
             box = det.box
         extra = dict(obj.extra, icp_fitness=merge.fitness, icp_rmse_m=merge.rmse_m)
         if t.pending is not None:

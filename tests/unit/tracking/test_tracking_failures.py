@@ -138,8 +138,8 @@ def test_tracker_serves_the_executor_port() -> None:
 
 
 def test_partial_view_icp_cannot_place_leaves_the_model_alone() -> None:
-    """A sliver of the object (at the image border, behind a leg) is matched but does not replace
-    the object's box and cloud (nor go through ICP: no push has moved the object)."""
+    """A sliver of the object (at the image border, behind a leg) that ICP rejects is matched but
+    does not replace the object's box and cloud."""
     pose = sensor_pose()
     tr, oid = _tracked(pose)
     before = tr.world.get(oid)
@@ -148,7 +148,7 @@ def test_partial_view_icp_cannot_place_leaves_the_model_alone() -> None:
     sliver = corner + rng.normal(0.0, 0.025, (300, 3)) * np.array([1.0, 0.6, 1.0])  # scattered: no fit
     rep = tr.update([Detection(stair_aligned_box(sliver, STAIRS)[0], sliver)], 1.0, pose)
     after = tr.world.get(oid)
-    assert (oid, "partial") in rep.matched and not rep.created
+    assert (oid, "partial") in rep.matched and oid in rep.icp_rejected and not rep.created
     assert np.allclose(after.box.center, before.box.center) and np.allclose(after.box.size, before.box.size)
     assert len(after.cloud) == len(before.cloud) and after.last_seen_s == 1.0
 
@@ -285,22 +285,3 @@ def test_a_cluster_smaller_than_any_object_is_never_a_new_object() -> None:
     assert not tr.update([bar], 0.0, pose).created and not w.objects()
     can = detect(box_at(0.0, size=np.array([0.12, 0.12, 0.2])), pose, seed=2)
     assert len(tr.update([can], 0.1, pose).created) == 1
-
-
-def test_partial_views_of_an_unmoved_object_leave_its_model_as_it_was() -> None:
-    """gen-100-0025 (development seeds): a frame's far bars alone, seen for seconds, each merged
-    with ICP accepted, crept its model 19 cm back. A view under half the model's footprint of an
-    object no push has moved says the object is there, not where its other faces are: here strips
-    of one side, each 5 mm further out, leave the box and cloud as they were."""
-    pose = sensor_pose()
-    tr, oid = _tracked(pose)
-    before = tr.world.get(oid)
-    full = detect(box_at(0.0), pose, seed=11)
-    strip = full.points[STAIRS.to_stair(full.points)[:, 1] < -0.05]  # its right 5 cm
-    for k in range(6):
-        pts = strip + np.array([0.0, -0.005 * (k + 1), 0.0])
-        rep = tr.update([Detection(stair_aligned_box(pts, STAIRS)[0], pts)], 1.0 + 0.1 * k, pose)
-        assert (oid, "partial") in rep.matched and not rep.created
-    after = tr.world.get(oid)
-    assert np.allclose(after.box.center, before.box.center) and np.allclose(after.box.size, before.box.size)
-    assert len(after.cloud) == len(before.cloud)

@@ -160,10 +160,9 @@ def test_config_section() -> None:
 
 
 def test_primitives_follow_the_model_box_not_a_partial_view() -> None:
-    """A later view showing only part of the object (its right 57 %: above half its footprint, so
-    merged, not kept out as a partial view) leaves the model's box whole (merged faces); its
-    primitives must start from that box. The view's own primitives start from the part: their
-    push face lies inside the object and the part's offset reads as distance already pushed."""
+    """A later view showing only a strip of the object leaves the model's box whole (merged faces);
+    its primitives must start from that box. The view's own primitives start from the strip: their
+    push face lies inside the object and the strip's offset reads as distance already pushed."""
     cfg = PerceptionConfig()
     full = box_at(0.0, size=np.array([0.2, 0.3, 0.2]))
     cam = sensor_pose()
@@ -173,7 +172,7 @@ def test_primitives_follow_the_model_box_not_a_partial_view() -> None:
         return Detection(box, points, primitives=movable_primitives(box, STAIRS, 1, [], cfg, cam[:3, 3]))
 
     first = detect(full, cam)
-    strip_pts = first.points[STAIRS.to_stair(first.points)[:, 1] < 0.02]  # the right 17 cm of 30
+    strip_pts = first.points[STAIRS.to_stair(first.points)[:, 1] < -0.10]  # the right 5 cm
     ends = {}
     for tracer in (None, primitive_tracer(cfg)):
         w = world()
@@ -187,4 +186,4 @@ def test_primitives_follow_the_model_box_not_a_partial_view() -> None:
         assert prim is not None
         ends[tracer is None] = float(np.abs(prim.path[0].center - obj.box.center).max())
     assert ends[False] <= 0.01  # traced from the model's box
-    assert ends[True] > 0.05  # the view's primitive: the part's centre, 6.5 cm off
+    assert ends[True] > 0.05  # the view's primitive: the strip's centre, 10+ cm off
