@@ -142,12 +142,18 @@ def test_beside_the_heavy_rock_the_box_is_cleared_in_every_seed(steep_rock_box: 
 
 @pytest.mark.slow
 def test_open_loop_baseline_runs_and_reports_prediction_errors(tmp_path: Path) -> None:
+    """The open-loop baseline runs and reports its prediction: against the sim's truth at the end
+    of every push, and against the next visual update when there is one. At 97663a9 and at
+    871f4c2 the default scene's baseline pushed the box off the open edge in its one push, never
+    to be seen again (ground-truth error 0.10 m, no visual update): the visual error is asked only
+    per re-detection, the ground-truth one for every push."""
     s = run_trial(TrialSpec(None, overrides=("tracking.predictor=open_loop",), out_dir=tmp_path, rerun=False))
     assert s["mode"] == "open-loop"
     print(_report(s))
     box = s["objects"][0]
     assert box["pushes"] >= 1
-    assert len(box["prediction_errors_m"]) >= 1  # the baseline may lose track; it must still report
+    assert len(box["ground_truth_errors_m"]) == box["pushes"]  # one per push, at its end
+    assert len(box["prediction_errors_m"]) <= box["pushes"]  # one per push seen again
 
 
 @pytest.mark.slow
