@@ -50,7 +50,8 @@ def _check(cfg, swings: int, per_force: int, frames: int) -> None:  # type: igno
     assert fs.false_positive_swings == 0
     for t in trials:
         if t.force_n >= 10:
-            assert t.delay_s is not None and t.delay_s <= 0.060, t
+            # ≤ 60 ms, three 20 ms ticks: the delay is a sum of tick times (60 ms read 0.0600000000000005)
+            assert t.delay_s is not None and round(t.delay_s, 6) <= 0.060, t
     assert len(touched) == len(pushes)
     assert sum(p.detected for p in touched) >= 0.9 * len(touched)
 
