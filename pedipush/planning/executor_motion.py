@@ -89,10 +89,7 @@ def fallback_retreat(foot: FloatArray, rest: FloatArray, push_dir: FloatArray) -
     z_safe = max(float(back[2]), float(rest[2])) + up[2]
     high_back = np.array([back[0], back[1], z_safe])
     high_rest = np.array([rest[0], rest[1], z_safe])
-    pts = np.array([foot, back, high_back, high_rest, rest])
-    seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    times = np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / FALLBACK_SPEED_M_S, FALLBACK_MIN_SEGMENT_S))])
-    return FootTrajectory(times, pts)
+    return _timed(np.array([foot, back, high_back, high_rest, rest]), FALLBACK_MIN_SEGMENT_S)
 
 
 def retrace(traj: FootTrajectory, until_s: float, foot: FloatArray | None) -> FootTrajectory:
@@ -102,6 +99,11 @@ def retrace(traj: FootTrajectory, until_s: float, foot: FloatArray | None) -> Fo
     sideways or down by the fallback path, tipped a tripod on the dev seeds)."""
     keep = traj.times_s < until_s
     pts = np.vstack([traj.at(until_s)[None] if foot is None else np.asarray(foot)[None], traj.points[keep][::-1]])
+    return _timed(pts, 1e-3)
+
+
+def _timed(pts: FloatArray, min_segment_s: float) -> FootTrajectory:
+    """``pts`` at FALLBACK_SPEED_M_S, each segment taking at least ``min_segment_s``."""
     seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    times = np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / FALLBACK_SPEED_M_S, 1e-3))])
+    times = np.concatenate([[0.0], np.cumsum(np.maximum(seg_len / FALLBACK_SPEED_M_S, min_segment_s))])
     return FootTrajectory(times, pts)

@@ -180,7 +180,7 @@ class PushGovernor:
                 self._lead, self._ramping = self._breakaway_lead, False
             self._anchor, self._saturated_since = (now_s, np.array(foot)), None
         still = self.still_for(now_s) >= STILL_BEFORE_RAMP_S
-        tilted = tilt_deg - self._tilt0 > self.tilt_margin_deg or tilt_rate > self.tilt_rate_deg_s
+        tilted = self.tilt_change_deg(tilt_deg) > self.tilt_margin_deg or tilt_rate > self.tilt_rate_deg_s
         if tilted or force_n >= limit_n:  # regulate around the limit: back off, ramp again below it
             lead = self._lead - BACKOFF_RATE * self.ramp_m_s * dt
             if tilted:

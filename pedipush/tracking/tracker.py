@@ -134,11 +134,8 @@ def _overlap_pairs(
     rows, cols = linear_sum_assignment(-score)
     hit = [(free_t[r], free_d[c]) for r, c in zip(rows, cols, strict=True) if score[r, c] > 0]
     pairs += [(t, d, "overlap") for t, d in hit]
-    return (
-        pairs,
-        [t for t in free_t if t not in {t for t, _ in hit}],
-        [d for d in free_d if d not in {d for _, d in hit}],
-    )
+    hit_t, hit_d = {t for t, _ in hit}, {d for _, d in hit}
+    return pairs, [t for t in free_t if t not in hit_t], [d for d in free_d if d not in hit_d]
 
 
 def _fragment(det: OrientedBox, tracked: OrientedBox) -> bool:
@@ -428,10 +425,9 @@ class Tracker:
             self.cfg.containment_threshold,
             self.cfg.containment_margin_m,
         )
-        pairs, free_t, free_d = _overlap_pairs(
-            a, rects, [_rect(d.box, self._stairs()) for d in detections], self.cfg.overlap_threshold
-        )
-        views, unmatched = self._join_pieces(detections, pairs, free_d, cut, tracks)
+        det_rects = [_rect(d.box, self._stairs()) for d in detections]
+        pairs, free_t, free_d = _overlap_pairs(a, rects, det_rects, self.cfg.overlap_threshold)
+        views, unmatched = self._join_pieces(detections, det_rects, pairs, free_d, cut, tracks)
         for ti, di, how in pairs:
             self._visual_update(objs[ti], tracks[ti], targets[ti], views[di], how, stamp_s, rep)
         for di in unmatched:
@@ -473,6 +469,7 @@ class Tracker:
     def _join_pieces(
         self,
         detections: Sequence[Detection],
+        det_rects: Sequence[FloatArray],
         pairs: Sequence[tuple[int, int, str]],
         unmatched: Sequence[int],
         cut: set[int],
@@ -482,7 +479,8 @@ class Tracker:
         with it than PIECE_UNION_MAX_M, join that view (nearest first; a view keeps joining
         pieces while they fit): the object's points, never a new object in its own way. Parts
         ``cut`` off a view as foreign (:meth:`_split_grown`) never join back.
-        Returns the detections (joined views replaced) and the clusters still unmatched."""
+        ``det_rects``: the detections' footprints. Returns the detections (joined views replaced)
+        and the clusters still unmatched."""
         s = self._stairs()
         views = list(detections)
         owners = [di for ti, di, _ in pairs if tracks[ti].pushed and tracks[ti].push is None]
@@ -490,9 +488,9 @@ class Tracker:
         left = [d for d in unmatched if d in cut]
         for dj in sorted(
             (d for d in unmatched if d not in cut),
-            key=lambda d: min((_rect_gap(_rect(detections[d].box, s), r) for r in rects.values()), default=np.inf),
+            key=lambda d: min((_rect_gap(det_rects[d], r) for r in rects.values()), default=np.inf),
         ):
-            piece = _rect(detections[dj].box, s)
+            piece = det_rects[dj]
             fits = []
             for di, r in rects.items():
                 union = np.concatenate([np.minimum(r[:2], piece[:2]), np.maximum(r[2:], piece[2:])])
