@@ -120,7 +120,8 @@ class TaskPlanExecutor:
         self._push_open = False
         self._missed = False  # the last push's foot met nothing (see ExecutorSettings.push_miss_force_n)
         self._box_at_push: OrientedBox | None = None
-        self._task_start_xy: FloatArray | None = None  # the object's centre when its task began
+        self._task_start_xy: FloatArray | None = None  # the object's centre when its task first pushed it
+        self._best_moved_m = 0.0  # the furthest the object has moved in its task, after a partial push
 
     # ------------------------------------------------------------------ public
     @property
@@ -213,7 +214,7 @@ class TaskPlanExecutor:
         return float(np.dot(self._newest_center() - self._prim.path[0].center, self._prim.direction_vec))
 
     def _moved_in_task_m(self) -> float:
-        """How far the object has moved along the push since its task began (world model)."""
+        """How far the object has moved along the push since its task first pushed it (world model)."""
         assert self._prim is not None and self._task_start_xy is not None
         return float(np.dot(self._newest_center()[:2] - self._task_start_xy, self._prim.direction_vec[:2]))
 
@@ -224,8 +225,14 @@ class TaskPlanExecutor:
         return bool(self._elapsed >= traj.duration_s)
 
     def _walk(self, x: float, y: float, yaw: float, timeout_s: float) -> None:
-        """Ask the control task to walk (it owns every command to the robot)."""
-        self._walk_route([SE2(x, y, yaw)], timeout_s)
+        """Ask the control task to walk (it owns every command to the robot) to one goal, the way
+        stances are reached (:func:`approach_route`): a straight walk from a stance on the stairs
+        back to a goal in front of them swept the body over the objects on the lower treads
+        (development seeds, gen-100-0050: a box pushed to the edge of tread 1)."""
+        self._walk_route(self._route_to(SE2(x, y, yaw)), timeout_s)
+
+    def _route_to(self, goal: SE2) -> list[SE2]:
+        return approach_route(self.world.staircase(), self.feedback.body_pose, goal, self.settings.approach_line_m)
 
     def _walk_route(self, route: list[SE2], timeout_s: float) -> None:
         """Walk through ``route`` (each leg a straight SE2 walk of the robot's own locomotion)."""
@@ -268,6 +275,7 @@ class TaskPlanExecutor:
             if not climb:
                 self._go(Phase.DONE, "plan complete")
                 return
+            climb = [*self._route_to(climb[0])[:-1], *climb]  # off the stance the way stances are left
             self._walk_route(climb, self.settings.climb_timeout_s)
             route = " → ".join(f"({p.x:.2f}, {p.y:.2f})" for p in climb)
             self._go(Phase.CLIMB, f"plan complete; climbing the cleared stairs via {route}")
@@ -285,7 +293,7 @@ class TaskPlanExecutor:
             self._finish_task(TaskOutcome.CLEARED, "already off the staircase (carried off by another push)")
             return
         prim = obj.primitive(task.direction)
-        self._task_start_xy = np.array(obj.box.center[:2])
+        self._task_start_xy, self._best_moved_m = None, 0.0
         if prim is None and obj.movability is not Movability.STATIC:
             # the world changed since the plan (the object or a neighbour moved): the other side
             if self._switch_direction(f"no {task.direction.value} primitive any more"):
@@ -323,8 +331,7 @@ class TaskPlanExecutor:
                 self._fail_task_safely(f"no foot path: {e}")
             return
         pose = self._seg.body_pose
-        route = approach_route(self.world.staircase(), self.feedback.body_pose, pose, self.settings.approach_line_m)
-        self._walk_route(route, self.settings.walk_timeout_s)
+        self._walk_route(self._route_to(pose), self.settings.walk_timeout_s)
         self._go(
             Phase.ALIGN,
             f"leg {self._seg.leg}, segment {self._seg.push_from_m:.2f}→"
@@ -483,6 +490,10 @@ class TaskPlanExecutor:
             assert self._rec is not None and self._prim is not None
             self._rec.pushes += 1
             self._box_at_push = self.world.get(self._rec.task.object_id).box
+            if self._task_start_xy is None:
+                # where the task first pushes it: before, new views from closer move its model
+                # (a rock's by 8 cm along the push on the walk in: gen-200-0048), not the object
+                self._task_start_xy = np.array(self._box_at_push.center[:2])
             self.tracker.begin_push(self._rec.task.object_id, self._prim)
             self._carrying = tuple(
                 c
@@ -762,17 +773,22 @@ class TaskPlanExecutor:
                 f"(peak {self._push.peak_force_n:.0f} N): pushing at the object's top edge",
             )
         else:
-            self._rec.retries += 1
+            moved = self._moved_in_task_m()
+            headway = moved >= self._best_moved_m + thresh and self._rec.pushes < self.settings.max_pushes
+            self._best_moved_m = max(self._best_moved_m, moved)
+            if not headway:
+                self._rec.retries += 1
             if self._rec.retries > self.settings.max_retries:
                 self._finish_task(
                     TaskOutcome.NOT_CLEARED,
                     f"partial push: {progress:.2f} of {self._prim.length_m:.2f} m after "
-                    f"{self.settings.max_retries} retries",
+                    f"{self.settings.max_retries} retries ({self._rec.pushes} pushes)",
                 )
             else:
                 self._go(
                     Phase.PLAN_SEGMENT,
-                    f"partial push ({progress:.2f} m, expected {self._seg.push_to_m:.2f} m): retry {self._rec.retries}",
+                    f"partial push ({progress:.2f} m, expected {self._seg.push_to_m:.2f} m): "
+                    + ("it gained ground, pushing on" if headway else f"retry {self._rec.retries}"),
                 )
 
     def _on_climb(self) -> None:

@@ -395,6 +395,9 @@ FOOT_OBJECT_CLEARANCE_M = 0.02
 BODY_PIECES = 3
 #: the walk into a stance is checked every this far (m) back along the stairs
 STEP_IN_SAMPLE_M = 0.05
+#: the walker refuses a foot whose centre comes down on an object: on the walk in, every foot
+#: centre keeps this far (m) from every object box (about the boxes' error)
+WALK_FOOT_CLEARANCE_M = 0.02
 
 
 def _body_boxes(xy: FloatArray, yaw: float, height: FloatArray, pitch: FloatArray) -> list[OrientedBox]:
@@ -425,7 +428,9 @@ def body_clear_of(
     on the walk into it along the stairs from that far in front of the first riser (the executor's
     approach line, where stance changes move sideways: the body's nose sweeps over the lower
     treads, and met a 0.29 m can on tread 1 on the way to a stance that cleared it); no
-    foot of the four stands in or on one (:func:`standing_feet`, FOOT_OBJECT_CLEARANCE_M clear);
+    foot of the four stands in or on one (:func:`standing_feet`, FOOT_OBJECT_CLEARANCE_M clear),
+    nor comes down on one on that walk in (WALK_FOOT_CLEARANCE_M clear: a can pushed down the
+    tread lay in the front feet's way to the next object's stance);
     and with ``stairs`` the legs keep WALL_CLEARANCE_M from the staircase's walls."""
     size = np.array(BODY_SIZE_M) + 2 * BODY_CLEARANCE_M
 
@@ -445,11 +450,19 @@ def body_clear_of(
             back = np.arange(0.0, max(x0 + step_in_from_m, 0.0), STEP_IN_SAMPLE_M)
             u = np.array([math.cos(stairs.yaw), math.sin(stairs.yaw)])
             xy = np.array([body.x, body.y]) - back[:, None] * u if len(back) else xy
-        height, pitch = _on_terrain(stairs, xy, body.yaw, 0.0 if ground_z is None else ground_z)
+        ground = 0.0 if ground_z is None else ground_z
+        height, pitch = _on_terrain(stairs, xy, body.yaw, ground)
         if any(box_iou(mine, b) > 0.0 for mine in _body_boxes(xy, body.yaw, height, pitch) for b in boxes):
             return False
         feet = standing_feet(body, stairs)
-        return not any(b.contains(feet, FOOT_RADIUS_M + FOOT_OBJECT_CLEARANCE_M).any() for b in boxes)
+        if any(b.contains(feet, FOOT_RADIUS_M + FOOT_OBJECT_CLEARANCE_M).any() for b in boxes):
+            return False
+        if len(xy) < 2:
+            return True
+        # on the walk in, the walker puts each foot on its foothold at every pose of the way
+        walked = footholds(stairs, _feet_flat(xy[1:], body.yaw).reshape(-1, 2), body.yaw, ground)
+        walked[:, 2] += FOOT_RADIUS_M
+        return not any(b.contains(walked, WALK_FOOT_CLEARANCE_M).any() for b in boxes)
 
     return free
 

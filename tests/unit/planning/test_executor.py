@@ -13,7 +13,7 @@ from hal.fake import open_fake_backend
 from hal.protocols import Robot
 from hal.types import WalkState, WalkStatus
 from pedipush.planning.executor import PHASES, Phase, TaskOutcome, TaskPlanExecutor
-from pedipush.planning.executor_motion import fallback_retreat, retrace
+from pedipush.planning.executor_motion import approach_route, fallback_retreat, retrace
 from pedipush.planning.executor_ports import (
     Carried,
     ChainPush,
@@ -173,10 +173,13 @@ def run(
     trace: list[tuple[Phase, np.ndarray | None]] | None = None,
     push_tilt_deg_s: float = 0.0,
     retreat_floor_above_end_m: float | None = None,
+    contact_from_m: float = 0.0,
 ) -> None:
     """Plays the control task: walks via the robot, reports contact and stance feedback
     (``trace`` collects each tick's phase and foot target; ``retreat_floor_above_end_m``: within
-    15 cm of its path's end the retreating foot meets something this far above it and presses)."""
+    15 cm of its path's end the retreating foot meets something this far above it and presses;
+    with ``foot_moves`` off, the pushing foot stops at ``foot_stops_at_m`` along the primitive and
+    touches from ``contact_from_m`` on, where the object's real face is)."""
     robot = ROBOTS[ex]
     t = 0.0
     walk_id = 0
@@ -192,9 +195,13 @@ def run(
         if status.state is WalkState.RUNNING:
             status = robot.walk_status()
         foot = req.foot_target
-        if foot is not None and not foot_moves and ex.phase is Phase.PUSH:
-            foot = tracker.prim.contact_at(foot_stops_at_m) if tracker.prim else foot
         pressing = contact and ex.phase is Phase.PUSH
+        if foot is not None and not foot_moves and ex.phase is Phase.PUSH and tracker.prim is not None:
+            # the foot follows its target until the object stops it, touching from the object's
+            # face (``contact_from_m`` along the primitive) on
+            if tracker.prim.project(foot) > foot_stops_at_m:
+                foot = tracker.prim.contact_at(foot_stops_at_m)
+            pressing = pressing and tracker.prim.project(foot) >= contact_from_m - 1e-3
         force = None
         if retreat_floor_above_end_m is not None and ex.phase is Phase.RETREAT and foot is not None:
             assert ex.segment is not None
@@ -294,8 +301,26 @@ def test_partial_push_retries_then_clears() -> None:
     run(ex, tr)
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.CLEARED
-    assert rec.pushes == 2 and rec.retries == 1
-    assert any("partial push" in t.reason for t in ex.transitions)
+    assert rec.pushes == 2 and rec.retries == 0  # the partial push gained ground: no retry spent
+    assert any("partial push" in t.reason and "gained ground" in t.reason for t in ex.transitions)
+
+
+def test_partial_pushes_that_gain_ground_spend_no_retry_up_to_max_pushes() -> None:
+    """Development seeds (gen-100-0032, 0039, 0045): cans slipping off the foot gained 5–13 cm a
+    push and ran out of retries 9–14 cm short of the edge. A partial push that moved the object
+    THRESH further than any before spends no retry, within ``max_pushes`` pushes."""
+    w, _oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [0.4, 0.4, 1.0])
+    ex, _ = make(w, tr, Planner(), max_retries=0)
+    run(ex, tr)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.CLEARED and rec.pushes == 3 and rec.retries == 0
+    w, _oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [0.4, 0.4, 1.0])
+    ex, _ = make(w, tr, Planner(), max_retries=0, max_pushes=2)
+    run(ex, tr)
+    rec = ex.records[0]
+    assert rec.outcome is TaskOutcome.NOT_CLEARED and rec.pushes == 2 and rec.reason.endswith("(2 pushes)")
 
 
 def test_retries_are_bounded() -> None:
@@ -416,6 +441,28 @@ def test_stall_after_the_object_gave_way_is_a_blocked_push_not_a_static_object()
     assert rec.outcome is TaskOutcome.CLEARED, rec.reason
     assert w.get(oid).movability is not Movability.STATIC
     assert any("blocked, not immovable" in t.reason for t in ex.transitions)
+
+
+def test_a_model_moved_before_the_first_push_is_not_motion_for_the_stall_test() -> None:
+    """gen-200-0048 (development seeds): views from closer on the walk in moved a 58 kg rock's
+    model 8 cm along the push after its task began. Counted from the task's start, the rock read
+    as moved 8 cm when the foot stalled at the force limit: "blocked, not immovable", four
+    pushes, never marked static. The object's motion in its task counts from its first push."""
+
+    class NewViewOnTheWalkIn(Planner):
+        def plan_segment(self, world, object_id, primitive, pushed_m, target_m, carried=(), push_raise_m=0.0):  # type: ignore[no-untyped-def]
+            if not self.raises:
+                box = world.get(object_id).box
+                world.update_object(object_id, "visual_update", box=box.translated(primitive.direction_vec * 0.08))
+            return super().plan_segment(world, object_id, primitive, pushed_m, target_m, carried, push_raise_m)
+
+    w, oid = world_with_box(0.05)
+    tr = ScriptedTracker(w, [1.0])
+    ex, _ = make(w, tr, NewViewOnTheWalkIn(), stall_window_s=1.0)
+    run(ex, tr, foot_moves=False, foot_stops_at_m=0.01)
+    assert ex.records[0].outcome is TaskOutcome.MARKED_STATIC, ex.records[0].reason
+    assert w.get(oid).movability is Movability.STATIC
+    assert not any("blocked, not immovable" in t.reason for t in ex.transitions)
 
 
 class RoomySeeingTracker(ScriptedTracker):
@@ -863,3 +910,19 @@ def test_a_task_whose_primitive_is_gone_turns_to_the_other_side() -> None:
     assert rec.outcome is TaskOutcome.CLEARED, rec.reason
     want = f"no {planned.value} primitive any more; trying push {other.value}"
     assert any(want in t.reason for t in ex.transitions), [t.reason for t in ex.transitions]
+
+
+def test_walks_off_a_stance_on_the_stairs_back_off_along_them_first() -> None:
+    """gen-100-0050 (development seeds): from a stance on tread 2 the re-observation walk and the
+    climb's first walk went straight, diagonally, to a goal in front of the stairs, and the body
+    met a box pushed to the edge of tread 1. Such a walk backs off along the stairs to the
+    approach line first, then goes to the goal; stepping into a stance still goes via the line."""
+    stairs = Staircase(1, np.array([1.0, 0.0, 0.0]), 0.0, 0.18, 0.28, 1.0, 4, total_steps=4)
+    line = ExecutorSettings().approach_line_m
+    on_stairs, ahead = SE2(1.4, 0.3, 0.0), SE2(0.2, -0.2, 0.0)
+    route = approach_route(stairs, on_stairs, ahead, line)
+    assert len(route) == 2 and route[-1] == ahead
+    assert route[0].x == pytest.approx(1.0 - line) and route[0].y == pytest.approx(0.3)
+    into = approach_route(stairs, ahead, on_stairs, line)
+    assert [(round(p.x, 3), round(p.y, 3)) for p in into] == [(0.2, -0.2), (round(1.0 - line, 3), 0.3), (1.4, 0.3)]
+    assert approach_route(stairs, ahead, SE2(0.1, 0.2, 0.0), line) == [SE2(0.1, 0.2, 0.0)]  # both in front

@@ -32,6 +32,7 @@ from pedipush.planning.stance import (
     shank_clearance,
     shank_margin,
     stance_pose,
+    standing_feet,
 )
 from pedipush.world import OrientedBox, PushDirection, Staircase
 
@@ -155,6 +156,26 @@ def test_a_stance_whose_walk_in_sweeps_the_body_through_an_object_is_not_free() 
     assert not body_clear_of([_can_on_tread_1(s, 0.18, 0.29)], s, step_in_from_m=line)(stance)
     assert body_clear_of([_can_on_tread_1(s, 0.18, 0.10)], s, step_in_from_m=line)(stance)
     assert body_clear_of([_can_on_tread_1(s, 0.18, 0.29)], s, step_in_from_m=line)(BodyPose(x0 - 0.6, 0.0, 0.0, 0.5))
+
+
+def test_a_stance_whose_walk_in_puts_a_foot_on_an_object_is_not_free() -> None:
+    """gen-100-0017: a can pushed along tread 1 lay where the front feet pass on the walk into the
+    next object's stance; the walker refused the foothold and the task failed. The stance (hind
+    feet on tread 2) has every foot clear of a low can on tread 1 under the fl foot's line, but
+    the walk in along the stairs brings the fl foot down on it. The same can outside the fl foot's
+    line and the body's side is clear all the way."""
+    s = steep()
+    x0 = float(s.origin[0])
+    stance = BodyPose(x0 + 0.7, 0.0, 0.0, 0.8)
+    line = ExecutorSettings().approach_line_m
+
+    def low_can(lateral_m: float) -> OrientedBox:
+        return OrientedBox(s.to_odom([[0.12, lateral_m, s.rise_m + 0.04]])[0], np.array([0.16, 0.16, 0.08]), s.yaw)
+
+    under_fl = low_can(float(standing_feet(stance, s)[0, 1]))
+    assert body_clear_of([under_fl], s)(stance)  # at the stance itself every foot is clear of it
+    assert not body_clear_of([under_fl], s, step_in_from_m=line)(stance)
+    assert body_clear_of([low_can(0.30)], s, step_in_from_m=line)(stance)
 
 
 def test_the_stance_model_caps_the_body_pitch_as_the_walker_does() -> None:
