@@ -291,9 +291,6 @@ executor:
   stall_window_s: 5.0  # foot in contact and not moving this long ⇒ object static
   stall_eps_m: 0.01  # "not moving": foot stays within this radius
   max_retries: 3  # partial pushes retried (and primitive extensions taken) at most this often per task
-  # ... but a partial push that moved the object at least THRESH further than the task's best so far spends
-  # none (a can that slips off the foot gains 5–10 cm a push), within this many pushes
-  max_pushes: 8
   # a task whose push has no foot path turns to the other primitive when it is at least this long
   min_switch_primitive_m: 0.05
   partial_push_thresh_m: 0.05  # THRESH of Algorithm 1

@@ -121,7 +121,6 @@ class TaskPlanExecutor:
         self._missed = False  # the last push's foot met nothing (see ExecutorSettings.push_miss_force_n)
         self._box_at_push: OrientedBox | None = None
         self._task_start_xy: FloatArray | None = None  # the object's centre when its task first pushed it
-        self._best_moved_m = 0.0  # the furthest the object has moved in its task, after a partial push
 
     # ------------------------------------------------------------------ public
     @property
@@ -293,7 +292,7 @@ class TaskPlanExecutor:
             self._finish_task(TaskOutcome.CLEARED, "already off the staircase (carried off by another push)")
             return
         prim = obj.primitive(task.direction)
-        self._task_start_xy, self._best_moved_m = None, 0.0
+        self._task_start_xy = None
         if prim is None and obj.movability is not Movability.STATIC:
             # the world changed since the plan (the object or a neighbour moved): the other side
             if self._switch_direction(f"no {task.direction.value} primitive any more"):
@@ -773,22 +772,17 @@ class TaskPlanExecutor:
                 f"(peak {self._push.peak_force_n:.0f} N): pushing at the object's top edge",
             )
         else:
-            moved = self._moved_in_task_m()
-            headway = moved >= self._best_moved_m + thresh and self._rec.pushes < self.settings.max_pushes
-            self._best_moved_m = max(self._best_moved_m, moved)
-            if not headway:
-                self._rec.retries += 1
+            self._rec.retries += 1
             if self._rec.retries > self.settings.max_retries:
                 self._finish_task(
                     TaskOutcome.NOT_CLEARED,
                     f"partial push: {progress:.2f} of {self._prim.length_m:.2f} m after "
-                    f"{self.settings.max_retries} retries ({self._rec.pushes} pushes)",
+                    f"{self.settings.max_retries} retries",
                 )
             else:
                 self._go(
                     Phase.PLAN_SEGMENT,
-                    f"partial push ({progress:.2f} m, expected {self._seg.push_to_m:.2f} m): "
-                    + ("it gained ground, pushing on" if headway else f"retry {self._rec.retries}"),
+                    f"partial push ({progress:.2f} m, expected {self._seg.push_to_m:.2f} m): retry {self._rec.retries}",
                 )
 
     def _on_climb(self) -> None:

@@ -16,9 +16,6 @@ class ExecutorSettings(BaseModel):
     stall_eps_m: Pos = 0.01  # "not moving": foot stays within this radius
     #: partial pushes retried (and primitive extensions taken) at most this often per task
     max_retries: Annotated[int, Field(ge=0, le=20)] = 3
-    #: ... but a partial push that moved the object at least THRESH further than the task's best so
-    #: far spends none (a can that slips off the foot gains 5–10 cm a push), within this many pushes
-    max_pushes: Annotated[int, Field(ge=1, le=40)] = 8
     #: a task whose push has no foot path turns to the other primitive when it is at least this long
     min_switch_primitive_m: Pos = 0.05
     partial_push_thresh_m: Pos = 0.05  # THRESH of Algorithm 1

@@ -173,13 +173,10 @@ def run(
     trace: list[tuple[Phase, np.ndarray | None]] | None = None,
     push_tilt_deg_s: float = 0.0,
     retreat_floor_above_end_m: float | None = None,
-    contact_from_m: float = 0.0,
 ) -> None:
     """Plays the control task: walks via the robot, reports contact and stance feedback
     (``trace`` collects each tick's phase and foot target; ``retreat_floor_above_end_m``: within
-    15 cm of its path's end the retreating foot meets something this far above it and presses;
-    with ``foot_moves`` off, the pushing foot stops at ``foot_stops_at_m`` along the primitive and
-    touches from ``contact_from_m`` on, where the object's real face is)."""
+    15 cm of its path's end the retreating foot meets something this far above it and presses)."""
     robot = ROBOTS[ex]
     t = 0.0
     walk_id = 0
@@ -195,13 +192,9 @@ def run(
         if status.state is WalkState.RUNNING:
             status = robot.walk_status()
         foot = req.foot_target
+        if foot is not None and not foot_moves and ex.phase is Phase.PUSH:
+            foot = tracker.prim.contact_at(foot_stops_at_m) if tracker.prim else foot
         pressing = contact and ex.phase is Phase.PUSH
-        if foot is not None and not foot_moves and ex.phase is Phase.PUSH and tracker.prim is not None:
-            # the foot follows its target until the object stops it, touching from the object's
-            # face (``contact_from_m`` along the primitive) on
-            if tracker.prim.project(foot) > foot_stops_at_m:
-                foot = tracker.prim.contact_at(foot_stops_at_m)
-            pressing = pressing and tracker.prim.project(foot) >= contact_from_m - 1e-3
         force = None
         if retreat_floor_above_end_m is not None and ex.phase is Phase.RETREAT and foot is not None:
             assert ex.segment is not None
@@ -301,26 +294,8 @@ def test_partial_push_retries_then_clears() -> None:
     run(ex, tr)
     rec = ex.records[0]
     assert rec.outcome is TaskOutcome.CLEARED
-    assert rec.pushes == 2 and rec.retries == 0  # the partial push gained ground: no retry spent
-    assert any("partial push" in t.reason and "gained ground" in t.reason for t in ex.transitions)
-
-
-def test_partial_pushes_that_gain_ground_spend_no_retry_up_to_max_pushes() -> None:
-    """Development seeds (gen-100-0032, 0039, 0045): cans slipping off the foot gained 5–13 cm a
-    push and ran out of retries 9–14 cm short of the edge. A partial push that moved the object
-    THRESH further than any before spends no retry, within ``max_pushes`` pushes."""
-    w, _oid = world_with_box(0.05)
-    tr = ScriptedTracker(w, [0.4, 0.4, 1.0])
-    ex, _ = make(w, tr, Planner(), max_retries=0)
-    run(ex, tr)
-    rec = ex.records[0]
-    assert rec.outcome is TaskOutcome.CLEARED and rec.pushes == 3 and rec.retries == 0
-    w, _oid = world_with_box(0.05)
-    tr = ScriptedTracker(w, [0.4, 0.4, 1.0])
-    ex, _ = make(w, tr, Planner(), max_retries=0, max_pushes=2)
-    run(ex, tr)
-    rec = ex.records[0]
-    assert rec.outcome is TaskOutcome.NOT_CLEARED and rec.pushes == 2 and rec.reason.endswith("(2 pushes)")
+    assert rec.pushes == 2 and rec.retries == 1
+    assert any("partial push" in t.reason for t in ex.transitions)
 
 
 def test_retries_are_bounded() -> None:
