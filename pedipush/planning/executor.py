@@ -224,14 +224,8 @@ class TaskPlanExecutor:
         return bool(self._elapsed >= traj.duration_s)
 
     def _walk(self, x: float, y: float, yaw: float, timeout_s: float) -> None:
-        """Ask the control task to walk (it owns every command to the robot) to one goal, the way
-        stances are reached (:func:`approach_route`): a straight walk from a stance on the stairs
-        back to a goal in front of them swept the body over the objects on the lower treads
-        (development seeds, gen-100-0050: a box pushed to the edge of tread 1)."""
-        self._walk_route(self._route_to(SE2(x, y, yaw)), timeout_s)
-
-    def _route_to(self, goal: SE2) -> list[SE2]:
-        return approach_route(self.world.staircase(), self.feedback.body_pose, goal, self.settings.approach_line_m)
+        """Ask the control task to walk (it owns every command to the robot)."""
+        self._walk_route([SE2(x, y, yaw)], timeout_s)
 
     def _walk_route(self, route: list[SE2], timeout_s: float) -> None:
         """Walk through ``route`` (each leg a straight SE2 walk of the robot's own locomotion)."""
@@ -274,7 +268,6 @@ class TaskPlanExecutor:
             if not climb:
                 self._go(Phase.DONE, "plan complete")
                 return
-            climb = [*self._route_to(climb[0])[:-1], *climb]  # off the stance the way stances are left
             self._walk_route(climb, self.settings.climb_timeout_s)
             route = " → ".join(f"({p.x:.2f}, {p.y:.2f})" for p in climb)
             self._go(Phase.CLIMB, f"plan complete; climbing the cleared stairs via {route}")
@@ -330,7 +323,8 @@ class TaskPlanExecutor:
                 self._fail_task_safely(f"no foot path: {e}")
             return
         pose = self._seg.body_pose
-        self._walk_route(self._route_to(pose), self.settings.walk_timeout_s)
+        route = approach_route(self.world.staircase(), self.feedback.body_pose, pose, self.settings.approach_line_m)
+        self._walk_route(route, self.settings.walk_timeout_s)
         self._go(
             Phase.ALIGN,
             f"leg {self._seg.leg}, segment {self._seg.push_from_m:.2f}→"

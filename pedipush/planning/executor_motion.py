@@ -59,7 +59,7 @@ class WalkRoute:
 def approach_route(stairs: Staircase | None, pose: SE2 | None, goal: SE2, line_m: float) -> list[SE2]:
     """Moving between stances near the stairs: back off to the line ``line_m`` in front of the
     first riser, move sideways there, then step in (a straight walk would sweep the body through
-    objects on the lower treads); to a goal in front of the line, back off, then walk to it."""
+    objects on the lower treads)."""
     if stairs is None or pose is None:
         return [goal]
     line = -line_m
@@ -67,7 +67,7 @@ def approach_route(stairs: Staircase | None, pose: SE2 | None, goal: SE2, line_m
     if abs(here[1] - there[1]) < STRAIGHT_WALK_LATERAL_M or (here[0] <= line and there[0] <= line):
         return [goal]
     a, b = stairs.to_odom([[min(here[0], line), here[1], 0.0], [min(there[0], line), there[1], 0.0]])
-    route = [SE2(float(p[0]), float(p[1]), stairs.yaw) for p in ((a, b) if there[0] > line else (a,))]
+    route = [SE2(float(p[0]), float(p[1]), stairs.yaw) for p in (a, b)]
     return [*route, goal]
 
 

@@ -13,7 +13,7 @@ from hal.fake import open_fake_backend
 from hal.protocols import Robot
 from hal.types import WalkState, WalkStatus
 from pedipush.planning.executor import PHASES, Phase, TaskOutcome, TaskPlanExecutor
-from pedipush.planning.executor_motion import approach_route, fallback_retreat, retrace
+from pedipush.planning.executor_motion import fallback_retreat, retrace
 from pedipush.planning.executor_ports import (
     Carried,
     ChainPush,
@@ -885,19 +885,3 @@ def test_a_task_whose_primitive_is_gone_turns_to_the_other_side() -> None:
     assert rec.outcome is TaskOutcome.CLEARED, rec.reason
     want = f"no {planned.value} primitive any more; trying push {other.value}"
     assert any(want in t.reason for t in ex.transitions), [t.reason for t in ex.transitions]
-
-
-def test_walks_off_a_stance_on_the_stairs_back_off_along_them_first() -> None:
-    """gen-100-0050 (development seeds): from a stance on tread 2 the re-observation walk and the
-    climb's first walk went straight, diagonally, to a goal in front of the stairs, and the body
-    met a box pushed to the edge of tread 1. Such a walk backs off along the stairs to the
-    approach line first, then goes to the goal; stepping into a stance still goes via the line."""
-    stairs = Staircase(1, np.array([1.0, 0.0, 0.0]), 0.0, 0.18, 0.28, 1.0, 4, total_steps=4)
-    line = ExecutorSettings().approach_line_m
-    on_stairs, ahead = SE2(1.4, 0.3, 0.0), SE2(0.2, -0.2, 0.0)
-    route = approach_route(stairs, on_stairs, ahead, line)
-    assert len(route) == 2 and route[-1] == ahead
-    assert route[0].x == pytest.approx(1.0 - line) and route[0].y == pytest.approx(0.3)
-    into = approach_route(stairs, ahead, on_stairs, line)
-    assert [(round(p.x, 3), round(p.y, 3)) for p in into] == [(0.2, -0.2), (round(1.0 - line, 3), 0.3), (1.4, 0.3)]
-    assert approach_route(stairs, ahead, SE2(0.1, 0.2, 0.0), line) == [SE2(0.1, 0.2, 0.0)]  # both in front
