@@ -106,9 +106,6 @@ PIECE_UNION_MAX_M = 0.5
 #: or a sliver beside a pushed can, taken for objects in the push's way (development seeds,
 #: gen-100-0059: 4 × 4 cm; gen-200-0043: 7 × 6 cm). It may still update a tracked object.
 MIN_NEW_OBJECT_M = 0.08
-#: an object's model may reach this far (m) into the riser behind its tread (the staircase's
-#: estimate error) before it is moved forward to it
-RISER_TOL_M = 0.02
 
 
 def _rect_gap(a: FloatArray, b: FloatArray) -> float:
@@ -610,25 +607,6 @@ class Tracker:
         )
         return bounded, cloud[keep] if int(keep.sum()) >= MIN_BOUNDED_POINTS else cloud
 
-    def _riser_bounded(self, oid: int, box: OrientedBox, cloud: FloatArray) -> tuple[OrientedBox, FloatArray]:
-        """An object resting on a tread ends at the next riser: a merged model past it by more than
-        RISER_TOL_M is moved forward to it, its cloud with it (an ICP merge of a partial view
-        dragged it there: a pushed can's back third, seen alone after the push, put its model 4 cm
-        into the riser and its front 7 cm behind the can's, and the walk to the next stance came
-        down on the can: development seeds, gen-100-0017)."""
-        s = self._stairs()
-        if s is None:
-            return box, cloud
-        k = round((box.bottom_z - float(s.origin[2])) / s.rise_m)
-        if k < 1 or (s.total_steps is not None and k >= s.total_steps):
-            return box, cloud  # on the ground or the top landing: no riser behind it
-        over = float(_rect(box, s)[2]) - k * s.run_m
-        if over <= RISER_TOL_M:
-            return box, cloud
-        shift = -over * np.array([np.cos(s.yaw), np.sin(s.yaw), 0.0])
-        log.debug("object %d: model %.3f m into the riser behind its tread: moved forward to it", oid, over)
-        return box.translated(shift), cloud + shift
-
     def _visual_update(
         self, obj: TrackedObject, t: _Track, target: OrientedBox, det: Detection, how: str, stamp_s: float, rep: _Report
     ) -> None:
@@ -647,7 +625,6 @@ class Tracker:
                 merge.cloud, self._stairs(), self.world.ground_z, yaw=det.box.yaw, extent_pct=MERGED_EXTENT_PCT
             )
             box, cloud = self._footprint_bounded(t, union_box(merged, det.box), det.box, merge.cloud)
-            box, cloud = self._riser_bounded(obj.id, box, cloud)
             merge = replace(merge, cloud=cloud)
         else:
             rep.rejected.append(obj.id)

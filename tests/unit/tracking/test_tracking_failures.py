@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 from tracking_scenes import CAMERA, STAIRS, box_at, detect, foot_at, primitive, sensor_pose, surface_cloud, world
 
 from pedipush.perception.boxes import stair_aligned_box
@@ -286,31 +285,3 @@ def test_a_cluster_smaller_than_any_object_is_never_a_new_object() -> None:
     assert not tr.update([bar], 0.0, pose).created and not w.objects()
     can = detect(box_at(0.0, size=np.array([0.12, 0.12, 0.2])), pose, seed=2)
     assert len(tr.update([can], 0.1, pose).created) == 1
-
-
-def test_a_model_dragged_into_the_riser_behind_its_tread_is_moved_forward_to_it() -> None:
-    """gen-100-0017 (development seeds): after a push, a can's back third seen alone was merged by
-    ICP 4 cm too far back: its model reached into the riser behind its tread and its front lay 7 cm
-    behind the can's. An object rests on its tread: a model past the riser by more than
-    RISER_TOL_M is moved forward to it, cloud and all; one within the tolerance stays."""
-    from pedipush.tracking.tracker import RISER_TOL_M
-
-    pose = sensor_pose()
-    riser = STAIRS.run_m  # tread 1 ends at the second riser
-
-    def back_and_cloud(x_stair: float) -> tuple[float, float, float]:
-        w = world()
-        tr = Tracker(w, TrackingConfig(), CAMERA)
-        for k in range(3):
-            tr.update([detect(box_at(0.0, x_stair=0.18), pose, seed=k)], 0.1 * k, pose)
-        (obj,) = w.objects()
-        tr.update([detect(box_at(0.0, x_stair=x_stair), pose, seed=9)], 1.0, pose)
-        (obj,) = w.objects()
-        rect = STAIRS.to_stair(obj.box.corners())[:, 0]
-        return float(rect.max()), float(rect.min()), float(np.percentile(STAIRS.to_stair(obj.cloud)[:, 0], 99))
-
-    back, front, cloud_back = back_and_cloud(0.23)  # the view's back 4 cm into the riser
-    assert back == pytest.approx(riser, abs=0.005) and front < 0.10
-    assert cloud_back < riser + 0.01
-    back, _, _ = back_and_cloud(0.195)  # 0.5 cm in: within the stairs' error, kept where it was seen
-    assert riser < back < riser + RISER_TOL_M
