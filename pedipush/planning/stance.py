@@ -429,8 +429,8 @@ def body_clear_of(
     approach line, where stance changes move sideways: the body's nose sweeps over the lower
     treads, and met a 0.29 m can on tread 1 on the way to a stance that cleared it); no
     foot of the four stands in or on one (:func:`standing_feet`, FOOT_OBJECT_CLEARANCE_M clear),
-    nor comes down on one on that walk in (WALK_FOOT_CLEARANCE_M clear: a can pushed down the
-    tread lay in the front feet's way to the next object's stance);
+    nor comes down on one on that walk in (WALK_FOOT_CLEARANCE_M clear: a low box pushed along
+    tread 1 lay in the front feet's way to the next object's stance, gen-100-0050);
     and with ``stairs`` the legs keep WALL_CLEARANCE_M from the staircase's walls."""
     size = np.array(BODY_SIZE_M) + 2 * BODY_CLEARANCE_M
 

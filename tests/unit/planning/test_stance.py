@@ -159,8 +159,9 @@ def test_a_stance_whose_walk_in_sweeps_the_body_through_an_object_is_not_free() 
 
 
 def test_a_stance_whose_walk_in_puts_a_foot_on_an_object_is_not_free() -> None:
-    """gen-100-0017: a can pushed along tread 1 lay where the front feet pass on the walk into the
-    next object's stance; the walker refused the foothold and the task failed. The stance (hind
+    """gen-100-0050 (development seeds): a 0.14 m box pushed along tread 1 lay where the front
+    feet pass on the walk into the next object's stance; the walker refused the foothold and the
+    task failed. The stance (hind
     feet on tread 2) has every foot clear of a low can on tread 1 under the fl foot's line, but
     the walk in along the stairs brings the fl foot down on it. The same can outside the fl foot's
     line and the body's side is clear all the way."""
