@@ -484,7 +484,7 @@ class Tracker:
         s = self._stairs()
         views = list(detections)
         owners = [di for ti, di, _ in pairs if tracks[ti].pushed and tracks[ti].push is None]
-        rects = {di: _rect(views[di].box, s) for di in owners}
+        rects = {di: det_rects[di] for di in owners}
         left = [d for d in unmatched if d in cut]
         for dj in sorted(
             (d for d in unmatched if d not in cut),
