@@ -13,10 +13,15 @@ env:
   num_envs: 16
   foot_force_max_n: 50.0
   stairs_fraction: 0.6
+  on_stairs_fraction: 0.5
+  on_stairs_front_m:
+  - -0.05
+  - 0.4
 commands:
   episode_s: 13.0
   stand_fraction: 0.15
   sweep_fraction: 0.5
+  inward_sweep_fraction: 0.3
   flag_on_s:
   - 0.2
   - 1.0
@@ -31,6 +36,12 @@ commands:
   waypoints:
   - 2
   - 4
+  waypoint_ahead_m:
+  - 0.0
+  - 0.3
+  waypoint_height_m:
+  - 0.06
+  - 0.15
   hold_s:
   - 0.2
   - 0.8

@@ -99,9 +99,9 @@ def sample_schedule(rng: np.random.Generator, feet: FloatArray, heights: Heights
         go(knots[-1][1] + np.array([0.0, 0.0, 0.06]), 0.15)
     else:  # random waypoints in the leg's workspace
         for _ in range(int(rng.integers(s.waypoints[0], s.waypoints[1] + 1))):
-            x = rest[0] + rng.uniform(0.0, 0.4)
+            x = rest[0] + _u(rng, s.waypoint_ahead_m)
             y = rest[1] + side * rng.uniform(-0.1, 0.3)
-            go(np.array([x, y, z_at(x, y, rng.uniform(0.06, 0.25))]), _u(rng, s.target_speed_m_s))
+            go(np.array([x, y, z_at(x, y, _u(rng, s.waypoint_height_m))]), _u(rng, s.target_speed_m_s))
             hold(_u(rng, s.hold_s))
     t_off = min(t_on + t + 0.2, s.episode_s - s.stand_after_s)
     return CommandSchedule(leg, t_on, max(t_off, t_on + 0.5), tuple(knots), lifted_s)

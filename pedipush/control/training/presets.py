@@ -30,6 +30,8 @@ class CommandSettings(_Strict):
     lift_time_s: Pos = LIFT_TIME_S
     target_speed_m_s: tuple[float, float] = (0.1, 0.25)
     waypoints: tuple[int, int] = (2, 4)
+    waypoint_ahead_m: tuple[float, float] = (0.0, 0.4)  # random waypoints: this far ahead of the rest foot
+    waypoint_height_m: tuple[float, float] = (0.06, 0.25)  # and this high above the terrain under them
     hold_s: tuple[float, float] = (0.2, 0.8)
     stand_after_s: Pos = 3.5  # flags cleared at least this long before the episode ends
     lift_height_m: Pos = LIFT_HEIGHT_M  # above the rest foot (the model-based controller's lift)
@@ -128,10 +130,16 @@ PRESETS: dict[str, TrainingPreset] = {
     # this machine: ~35 min on one core of an idle 2-core CPU; BC/DAgger does the work
     # (10 rounds × 40 000 labelled steps; 32 000 steps in all left the student falling). β stays
     # ≥ 0.1: in rounds driven by the student alone the expert's phase clock runs off the robot's
-    # state, its labels turn inconsistent (fit error ×3–5) and the next student falls more often
+    # state, its labels turn inconsistent (fit error ×3–5) and the next student falls more often.
+    # Half the stair episodes start standing on the stairs (the loop's stances), 30 % of the
+    # sweeps go inward, and waypoints stay within 0.3 m ahead and 0.06–0.15 m above the terrain
+    # (beyond, the expert tips over from stances on the stairs: docs/results/learned-policy)
     "cpu-small": TrainingPreset(
         name="cpu-small",
-        env=EnvPreset(num_envs=16),
+        env=EnvPreset(num_envs=16, on_stairs_fraction=0.5),
+        commands=CommandSettings(
+            inward_sweep_fraction=0.3, waypoint_ahead_m=(0.0, 0.3), waypoint_height_m=(0.06, 0.15)
+        ),
         bc=BCSettings(rounds=10, steps_per_round=2500, beta=(1.0, 0.8, 0.6, 0.4, 0.3, 0.2, 0.15, 0.1)),
     ),
     # the method's scale on a GPU box with many cores (Isaac Lab practice: ~400 M env steps)

@@ -1,5 +1,6 @@
 """The model-based expert alone in the training env: falls by start attitude.
-usage: expert_stairs.py ON_STAIRS_FRACTION [FRONT_LO,FRONT_HI] [STEPS]  (8 stair envs, 30 N foot forces)"""
+usage: [WPH=lo,hi WPA=lo,hi] expert_stairs.py ON_STAIRS_FRACTION [FRONT_LO,FRONT_HI] [STEPS] [FORCE_N]
+(8 stair envs; foot forces up to FORCE_N, default 30; WPH / WPA: the waypoint height / ahead ranges)"""
 import sys; sys.path.insert(0, "/work/main")
 import numpy as np, math
 from pedipush.config import load_config
@@ -13,8 +14,10 @@ cfg = load_config()
 frac = float(sys.argv[1]); front = tuple(map(float, sys.argv[2].split(","))) if len(sys.argv) > 2 else (-0.05, 0.4)
 steps = int(sys.argv[3]) if len(sys.argv) > 3 else 650
 p = PRESETS["cpu-small"]
+import os
+if os.environ.get("WPH"): p = p.model_copy(update={"commands": p.commands.model_copy(update={"waypoint_height_m": tuple(map(float, os.environ["WPH"].split(","))), "waypoint_ahead_m": tuple(map(float, os.environ.get("WPA","0,0.4").split(",")))})})
 n = 8
-env = PedipulationTrainingEnv(TrainingEnvSettings.from_sim(cfg.sim, num_envs=n, foot_force_max_n=30.0, stairs_fraction=1.0, on_stairs_fraction=frac, on_stairs_front_m=front), cfg.robot, seed=11)
+env = PedipulationTrainingEnv(TrainingEnvSettings.from_sim(cfg.sim, num_envs=n, foot_force_max_n=float(sys.argv[4]) if len(sys.argv) > 4 else 30.0, stairs_fraction=1.0, on_stairs_fraction=frac, on_stairs_front_m=front), cfg.robot, seed=11)
 io = PolicyIO(make_sidecar(p, cfg.robot, cfg.control.height_scan.num_points, cfg.runtime.rates_hz.control))
 task = PedipulationTask(env, io, p, expert_control(cfg, p), cfg.robot, seed=11)
 start_tilt = [math.degrees(math.acos(np.clip(env.episodes[i].data.xmat[env._base, 8], -1, 1))) for i in range(n)]

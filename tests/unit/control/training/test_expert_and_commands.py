@@ -124,3 +124,29 @@ def test_interp_knots_holds_ends() -> None:
     np.testing.assert_allclose(interp_knots(k, -1.0), 0)
     np.testing.assert_allclose(interp_knots(k, 0.5), 0.5)
     np.testing.assert_allclose(interp_knots(k, 2.0), 1)
+
+
+def test_waypoints_stay_in_the_configured_reach_and_height() -> None:
+    """Random-waypoint episodes draw their targets from ``waypoint_ahead_m`` ahead of the rest
+    foot and ``waypoint_height_m`` above the terrain under them (on-stairs starts need a
+    smaller box: the expert tips over reaching 0.3–0.4 m above its stance foot)."""
+    feet = np.array([[0.3, 0.17, 0.036], [0.3, -0.17, 0.036], [-0.3, 0.17, 0.036], [-0.3, -0.17, 0.036]])
+
+    def stairs(xy: np.ndarray) -> np.ndarray:
+        return np.where(xy[:, 0] > 0.5, 0.16, 0.0)
+
+    def waypoints(s: CommandSettings) -> list[np.ndarray]:
+        rng, out = np.random.default_rng(2), []
+        for _ in range(100):
+            sch = sample_schedule(rng, feet, stairs, s)
+            out += [p for t, p in sch.knots if t > sch.lifted_s]
+        return out
+
+    base = CommandSettings(stand_fraction=0.0, sweep_fraction=0.0)
+    wide = waypoints(base)
+    narrow = waypoints(base.model_copy(update={"waypoint_ahead_m": (0.0, 0.1), "waypoint_height_m": (0.06, 0.1)}))
+    assert max(p[0] for p in wide) > 0.3 + 0.3  # the default box reaches the tread
+    for p in narrow:
+        assert 0.3 - 1e-9 <= p[0] <= 0.3 + 0.1 + 1e-9
+        ground = stairs(p[None, :2])[0]
+        assert ground + 0.06 - 1e-9 <= p[2] <= ground + 0.1 + 1e-9

@@ -1,0 +1,27 @@
+"""Refit on a run's BC data + loop-DAgger data: refit_loop.py RUN OUT LOOP_WEIGHT EPOCHS LOOP.npz..."""
+import sys, time
+from pathlib import Path
+import numpy as np, torch, yaml
+from pedipush.config import load_config
+from pedipush.control.training.presets import TrainingPreset
+from pedipush.control.training.export import export_policy, make_sidecar
+from pedipush.control.training.networks import make_actor, freeze_normalizer
+from pedipush.control.training.bc import fit
+torch.set_num_threads(1); torch.manual_seed(0)
+run = Path(sys.argv[1]); out = Path(sys.argv[2]); lw = float(sys.argv[3]); epochs = int(sys.argv[4])
+p = TrainingPreset.model_validate(yaml.safe_load((run / "preset.yaml").read_text()))
+cfg = load_config([], [])
+d = [np.load(f) for f in sorted(run.glob("bc_data_*.npz"))]
+x = [a["x"] for a in d]; y = [a["y"] for a in d]; w = [a["w"] for a in d]
+nl = 0
+for f in sys.argv[5:]:
+    a = np.load(f); x.append(a["x"]); y.append(a["y"]); w.append(a["w"] * lw); nl += len(a["x"])
+x, y, w = np.concatenate(x), np.concatenate(y), np.concatenate(w)
+print("samples", len(x), "loop", nl, flush=True)
+actor = make_actor(p, x.shape[1], 12)
+actor.load_state_dict(torch.load(run / "bc_actor.pt", weights_only=True))
+t = time.time()
+print("mse", fit(actor, x, y, p.bc.model_copy(update={"epochs": epochs}), 0, w), "fit s", time.time() - t)
+freeze_normalizer(actor); actor.eval()
+sc = make_sidecar(p, cfg.robot, cfg.control.height_scan.num_points, cfg.runtime.rates_hz.control)
+print(export_policy(actor, sc, out))
