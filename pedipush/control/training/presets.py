@@ -133,7 +133,8 @@ PRESETS: dict[str, TrainingPreset] = {
     # state, its labels turn inconsistent (fit error ×3–5) and the next student falls more often.
     # Half the stair episodes start standing on the stairs (the loop's stances), 30 % of the
     # sweeps go inward, and waypoints stay within 0.3 m ahead and 0.06–0.15 m above the terrain
-    # (beyond, the expert tips over from stances on the stairs: docs/results/learned-policy)
+    # (higher targets tip the expert over from stances on the stairs: 9 of 20 episodes at 0 N
+    # without the box, 3 of 17 with it; docs/results/learned-policy, session 22)
     "cpu-small": TrainingPreset(
         name="cpu-small",
         env=EnvPreset(num_envs=16, on_stairs_fraction=0.5),
