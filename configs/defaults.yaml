@@ -186,7 +186,7 @@ control:  # The ``control`` section of PedipushConfig.
     max_body_yaw_rad: 0.15
     body_height_m: 0.46
   learned:  # A learned policy file (TorchScript ``.pt`` or ONNX ``.onnx``) plus a YAML sidecar.
-    # policy_path: configs/policies/pedipulation.pt  # the shipped default
+    # policy_path: configs/policies/pedipulation.onnx  # the shipped default
     sidecar_path: null  # default: policy_path with suffix .yaml
     torch_threads: 1
 tracking:  # Association, ICP, prediction, object filter and failure-mode thresholds.

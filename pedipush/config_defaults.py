@@ -31,7 +31,7 @@ SKIPPED = ("robot",)
 #: fields written as a comment only: their default is a path on this machine
 MACHINE_PATHS: dict[tuple[str, ...], str] = {
     ("sim", "scene"): "configs/scenes/default.yaml",
-    ("control", "learned", "policy_path"): "configs/policies/pedipulation.pt",
+    ("control", "learned", "policy_path"): "configs/policies/pedipulation.onnx",
 }
 #: comments longer than fits on a key's line go on wrapped lines above it
 LINE_WIDTH = 110

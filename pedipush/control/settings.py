@@ -131,7 +131,7 @@ class ModelBasedSettings(_Strict):
 
 
 #: The policy trained by ``pedipush train-policy`` and shipped in the repo (configs/policies/).
-SHIPPED_POLICY = Path(__file__).resolve().parents[2] / "configs" / "policies" / "pedipulation.pt"
+SHIPPED_POLICY = Path(__file__).resolve().parents[2] / "configs" / "policies" / "pedipulation.onnx"
 
 
 class LearnedSettings(_Strict):

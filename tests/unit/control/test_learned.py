@@ -208,7 +208,7 @@ def test_shipped_policy_isaac_order_matches_spot_order_export(cfg, tmp_path: Pat
     builder = ObservationBuilder(cfg.control.height_scan)
     n = builder.size
     isaac = LearnedPedipulator(LearnedSettings(policy_path=SHIPPED_POLICY), cfg.robot, n - 50)
-    net = torch.jit.load(str(SHIPPED_POLICY))
+    net = torch.jit.load(str(SHIPPED_POLICY.with_suffix(".pt")))  # the ONNX file's TorchScript twin
     spot_net = _spot_order_copy(net, p2s, n)
     path = tmp_path / "spot_order.pt"
     torch.jit.trace(spot_net.eval(), torch.zeros(1, n)).save(str(path))

@@ -1,4 +1,5 @@
-"""Refit on a run's BC data + loop-DAgger data: refit_loop.py RUN OUT LOOP_WEIGHT EPOCHS LOOP.npz..."""
+"""Refit on a run's BC data + loop-DAgger data: refit_loop.py RUN OUT LOOP_WEIGHT EPOCHS LOOP.npz[:WEIGHT]...
+(a file's own :WEIGHT, session 23, replaces LOOP_WEIGHT for it)"""
 import sys, time
 from pathlib import Path
 import numpy as np, torch, yaml
@@ -14,8 +15,9 @@ cfg = load_config([], [])
 d = [np.load(f) for f in sorted(run.glob("bc_data_*.npz"))]
 x = [a["x"] for a in d]; y = [a["y"] for a in d]; w = [a["w"] for a in d]
 nl = 0
-for f in sys.argv[5:]:
-    a = np.load(f); x.append(a["x"]); y.append(a["y"]); w.append(a["w"] * lw); nl += len(a["x"])
+for arg in sys.argv[5:]:
+    f, _, fw = arg.partition(":")
+    a = np.load(f); x.append(a["x"]); y.append(a["y"]); w.append(a["w"] * (float(fw) if fw else lw)); nl += len(a["x"])
 x, y, w = np.concatenate(x), np.concatenate(y), np.concatenate(w)
 print("samples", len(x), "loop", nl, flush=True)
 actor = make_actor(p, x.shape[1], 12)
