@@ -224,3 +224,19 @@ def test_shipped_policy_isaac_order_matches_spot_order_export(cfg, tmp_path: Pat
         np.testing.assert_allclose(isaac.last_action[p2s], spot.last_action, atol=1e-5)
     # and it is not the identity: the Isaac-order hx group drives all four hx joints
     assert not np.allclose(isaac.last_action, isaac.last_action[p2s])
+
+
+def test_shipped_onnx_policy_acts_as_its_torchscript_twin(cfg) -> None:  # type: ignore[no-untyped-def]
+    """The runtime loads the shipped ONNX file; the TorchScript file shipped beside it (the
+    Isaac-order test above, users' own tooling) must command the same joints."""
+    from pedipush.control.settings import SHIPPED_POLICY
+
+    assert SHIPPED_POLICY.suffix == ".onnx"
+    builder = ObservationBuilder(cfg.control.height_scan)
+    n = builder.size - 50
+    onnx = LearnedPedipulator(LearnedSettings(policy_path=SHIPPED_POLICY), cfg.robot, n)
+    ts = LearnedPedipulator(LearnedSettings(policy_path=SHIPPED_POLICY.with_suffix(".pt")), cfg.robot, n)
+    for k in range(4):
+        obs = builder.build(_state(), foot_target_odom=[0.6, -0.25 + 0.05 * k, 0.2], leg="fr" if k % 2 else None)
+        np.testing.assert_allclose(onnx.act(obs).position, ts.act(obs).position, atol=1e-5)
+        np.testing.assert_allclose(onnx.last_action, ts.last_action, atol=1e-5)
