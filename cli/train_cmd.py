@@ -12,7 +12,8 @@ import typer
 from cli.common import ConfigOpt, JsonOpt, SetOpt, console, guarded, out, print_json
 
 
-def _physics_factory(cfg: Any) -> Any:
+def physics_factory(cfg: Any) -> Any:
+    """The training physics (sim_backend) for ``train_policy``: (env preset, foot force, seed) → env."""
     from sim_backend.training_env import PedipulationTrainingEnv, TrainingEnvSettings
 
     def make(env: Any, force_n: float, seed: int) -> PedipulationTrainingEnv:
@@ -88,7 +89,7 @@ def register(app: typer.Typer, bench_app: typer.Typer) -> None:
             bar.update(tasks[stage], completed=done, total=total, reward=reward, rms=rms_s)
 
         with bar:
-            res = train_policy(p, cfg, _physics_factory(cfg), out_dir, resume=resume, progress=progress,
+            res = train_policy(p, cfg, physics_factory(cfg), out_dir, resume=resume, progress=progress,
                                iterations_limit=limit)  # fmt: skip
         summary: dict[str, Any] = {"policy": str(res.policy), "onnx": str(res.onnx), "run_dir": str(res.run_dir),
                                    "wall_time_s": res.metrics["wall_time_s"]}  # fmt: skip

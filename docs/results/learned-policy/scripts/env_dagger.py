@@ -5,7 +5,7 @@ usage: env_dagger.py STUDENT.pt BETA STEPS_PER_ENV FORCE_N SEED OUT.npz
 import sys, time
 from pathlib import Path
 import numpy as np, torch
-from cli.train_cmd import _physics_factory
+from cli.train_cmd import physics_factory
 from pedipush.config import load_config
 from pedipush.control.learned import PolicyIO
 from pedipush.control.training.bc import collect
@@ -19,7 +19,7 @@ torch.set_num_threads(1)
 p = PRESETS["cpu-small"]
 cfg = load_config()
 io = PolicyIO(make_sidecar(p, cfg.robot, cfg.control.height_scan.num_points, cfg.runtime.rates_hz.control))
-task = PedipulationTask(_physics_factory(cfg)(p.env, force, seed), io, p, expert_control(cfg, p), cfg.robot, seed=seed)
+task = PedipulationTask(physics_factory(cfg)(p.env, force, seed), io, p, expert_control(cfg, p), cfg.robot, seed=seed)
 net = torch.jit.load(student_path, map_location="cpu")
 
 def student(x):

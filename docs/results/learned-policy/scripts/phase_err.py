@@ -10,12 +10,12 @@ from pedipush.control.learned import PolicyIO
 from pedipush.control.training.task import PedipulationTask
 from pedipush.control.training.bc import student_fn
 from pedipush.control.training.networks import make_actor
-from cli.train_cmd import _physics_factory
+from cli.train_cmd import physics_factory
 run = Path(sys.argv[1]); force = float(sys.argv[2]); steps = int(sys.argv[3]); drive = sys.argv[4] if len(sys.argv) > 4 else "student"
 torch.set_num_threads(1)
 p = TrainingPreset.model_validate(yaml.safe_load((run / "preset.yaml").read_text()))
 cfg = load_config([], [])
-phys = _physics_factory(cfg)(16, force, 0.6, 555)
+phys = physics_factory(cfg)(16, force, 0.6, 555)
 io = PolicyIO(make_sidecar(p, cfg.robot, cfg.control.height_scan.num_points, cfg.runtime.rates_hz.control))
 task = PedipulationTask(phys, io, p, expert_control(cfg, p), cfg.robot, seed=555)
 a = make_actor(p, task.obs_dim, 12); a.load_state_dict(torch.load(run / "bc_actor.pt", weights_only=True)); a.eval()
