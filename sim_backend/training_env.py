@@ -73,6 +73,9 @@ class TrainingEnvSettings:
     foot_force_max_n: float = 50.0  # per axis, on the disturbed (manipulating) foot
     foot_force_hold_s: tuple[float, float] = (2.0, 4.0)
     foot_force_zero_prob: float = 0.3  # a drawn force is zero this often (quiet spells)
+    #: a force acting when the command clears goes on this long (at most to its hold's end): an
+    #: object still touching the foot as the leg withdraws, a disturbance during the put-down
+    foot_force_release_s: tuple[float, float] = (0.0, 0.3)
     max_tilt_deg: float = 30.0  # termination: the body's tilt from its start attitude
     encoder_noise_rad: float = 1e-4  # as SimConfig (the plant's sensor model)
     joint_torque_noise_nm: float = 0.2
@@ -132,6 +135,7 @@ class _Episode:
     force: FloatArray = field(default_factory=lambda: np.zeros(3))
     force_until_s: float = 0.0
     disturbed_leg: int | None = None
+    releasing: bool = False  # the command cleared; the last force acts until force_until_s
     latency_steps: int = 0  # physics steps the previous command still acts after a new one
     imu_bias: FloatArray = field(default_factory=lambda: np.zeros(2))
     command: tuple[FloatArray, ...] | None = None  # the last one applied
@@ -235,6 +239,7 @@ class PedipulationTrainingEnv:
         ep.force[:] = 0.0
         ep.force_until_s = 0.0
         ep.disturbed_leg = None
+        ep.releasing = False
 
     def _stance_on_stairs(self, terrain: TrainingTerrain, yaw: float) -> FloatArray | None:
         """Robot qpos (19,) standing on the staircase (the sim walker's stance rule: feet off the
@@ -285,16 +290,24 @@ class PedipulationTrainingEnv:
         m.actuator_forcerange[knee, 1] = lim
 
     def set_disturbed_leg(self, i: int, leg: str | None) -> None:
-        """The foot that receives the random external forces (None: no disturbance)."""
+        """The foot that receives the random external forces (None: no disturbance; a force
+        acting then goes on for ``foot_force_release_s``, at most to its hold's end)."""
         ep = self.episodes[i]
-        ep.disturbed_leg = None if leg is None else LEG_NAMES.index(leg)
-        if leg is None:
-            ep.force[:] = 0.0
-            ep.data.xfrc_applied[:] = 0.0
+        if leg is not None:
+            ep.disturbed_leg, ep.releasing = LEG_NAMES.index(leg), False
+        elif ep.disturbed_leg is not None and not ep.releasing:
+            ep.releasing = bool(ep.force.any())
+            if ep.releasing:
+                ep.force_until_s = min(ep.force_until_s, ep.data.time + self._u(self.s.foot_force_release_s))
+            else:
+                ep.disturbed_leg = None
 
     def _disturb(self, ep: _Episode) -> None:
         d = ep.data
         d.xfrc_applied[:] = 0.0
+        if ep.releasing and d.time >= ep.force_until_s:
+            ep.disturbed_leg, ep.releasing = None, False
+            ep.force[:] = 0.0
         if ep.disturbed_leg is None:
             return
         if d.time >= ep.force_until_s:

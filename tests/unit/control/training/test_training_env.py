@@ -83,19 +83,28 @@ def test_tilt_and_trunk_contact_terminate_and_reset_restores(cfg) -> None:  # ty
 
 
 def test_foot_force_disturbs_only_the_flagged_leg(cfg) -> None:  # type: ignore[no-untyped-def]
-    env = PedipulationTrainingEnv(TrainingEnvSettings.from_sim(cfg.sim, num_envs=1, foot_force_zero_prob=0.0),
-                                  cfg.robot, seed=2)  # fmt: skip
+    """The force acts on the flagged leg's foot only, and goes on foot_force_release_s after the
+    command clears (a disturbance during the put-down), then stops."""
+    s = TrainingEnvSettings.from_sim(cfg.sim, num_envs=1, foot_force_zero_prob=0.0, foot_force_release_s=(0.05, 0.05))
+    env = PedipulationTrainingEnv(s, cfg.robot, seed=2)
     q0 = np.tile(np.array(cfg.robot.standing_pose.per_joint()), (1, 1))
     kp, kd = np.array(cfg.robot.kp.per_joint()), np.array(cfg.robot.kd.per_joint())
     env.set_disturbed_leg(0, "fr")
     env.step(q0, np.zeros((1, 12)), np.zeros((1, 12)), kp, kd)
     ep = env.episodes[0]
-    f = ep.data.xfrc_applied[ep.model.body("fr_lleg").id, :3]
+    f = ep.data.xfrc_applied[ep.model.body("fr_lleg").id, :3].copy()
     assert np.linalg.norm(f) > 0 and np.abs(f).max() <= 50.0
     assert np.count_nonzero(ep.data.xfrc_applied) == np.count_nonzero(ep.data.xfrc_applied[ep.model.body("fr_lleg").id])
-    env.set_disturbed_leg(0, None)
+    env.set_disturbed_leg(0, None)  # at t = 0.02 s: the force goes on to 0.07 s
+    for _ in range(3):
+        env.step(q0, np.zeros((1, 12)), np.zeros((1, 12)), kp, kd)
+        assert np.array_equal(ep.data.xfrc_applied[ep.model.body("fr_lleg").id, :3], f)
+        env.set_disturbed_leg(0, None)
     env.step(q0, np.zeros((1, 12)), np.zeros((1, 12)), kp, kd)
     assert not ep.data.xfrc_applied.any()
+    env.set_disturbed_leg(0, None)
+    env.step(q0, np.zeros((1, 12)), np.zeros((1, 12)), kp, kd)
+    assert not ep.data.xfrc_applied.any() and ep.disturbed_leg is None
 
 
 def test_plant_randomisation_latency_and_sensing_noise(cfg) -> None:  # type: ignore[no-untyped-def]
