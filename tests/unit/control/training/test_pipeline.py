@@ -84,3 +84,32 @@ def test_fit_weights_samples_by_phase_weight() -> None:
     with torch.inference_mode():
         out = actor(obs_dict(torch.from_numpy(x[:1]))).numpy()
     np.testing.assert_allclose(out, 0.75, atol=0.03)  # unweighted it would be 0.5
+
+
+def test_ensemble_export_computes_the_members_mean_action(tmp_path: Path) -> None:
+    """export_policy with several actors: both files give the mean of the members' actions; an
+    exported TorchScript member loads back as an actor (actor_from_torchscript) unchanged."""
+    import onnxruntime as ort
+    import torch
+
+    from pedipush.control.training.export import actor_from_torchscript, export_policy, make_sidecar
+    from pedipush.control.training.networks import make_actor
+
+    cfg, preset, obs_dim = load_config(), PRESETS["cpu-small"], 40
+    sidecar = make_sidecar(preset, cfg.robot, 0, 50.0)
+    torch.manual_seed(0)
+    actors = [make_actor(preset, obs_dim, 12).eval() for _ in range(3)]
+    for k, a in enumerate(actors):  # distinct input statistics per member
+        a.obs_normalizer.update(torch.randn(256, obs_dim) * (k + 1) + k)
+    single = [export_policy(a, sidecar, tmp_path / f"m{k}")["torchscript"] for k, a in enumerate(actors)]
+    files = export_policy(actors, sidecar, tmp_path / "ens")
+    x = torch.randn(8, obs_dim)
+    members = torch.stack([torch.jit.load(str(p))(x) for p in single]).detach()
+    want = members.mean(0).numpy()
+    assert float(members.std(0).mean()) > 1e-3  # the members really differ
+    np.testing.assert_allclose(torch.jit.load(str(files["torchscript"]))(x).detach().numpy(), want, atol=1e-6)
+    sess = ort.InferenceSession(str(files["onnx"]), providers=["CPUExecutionProvider"])
+    np.testing.assert_allclose(sess.run(None, {"obs": x.numpy()})[0], want, atol=1e-5)
+    back = actor_from_torchscript(single[1], preset, obs_dim, 12)
+    again = export_policy(back, sidecar, tmp_path / "back")["torchscript"]
+    np.testing.assert_allclose(torch.jit.load(str(again))(x).detach().numpy(), members[1].numpy(), atol=1e-6)
