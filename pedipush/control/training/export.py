@@ -49,48 +49,93 @@ def write_sidecar(sidecar: PolicySidecar, path: Path) -> None:
     path.write_text(yaml.safe_dump(data, sort_keys=False))
 
 
-class MeanAction(torch.nn.Module):
-    """The mean action of several exported actors (a bagged ensemble of refits: each member's
-    own fixed points and biases average out). Scriptable and traceable for ONNX."""
+class _BatchedLinear(torch.nn.Module):
+    """K linear layers of the same shape applied to K stacked inputs: (K, B, i) → (K, B, o)."""
 
-    def __init__(self, members: list[torch.nn.Module], num_actions: int) -> None:
+    def __init__(self, weight: torch.Tensor, bias: torch.Tensor) -> None:
         super().__init__()
-        self.members = torch.nn.ModuleList(members)
-        self.num_actions = num_actions
+        self.weight_t = torch.nn.Parameter(weight.transpose(1, 2).contiguous(), requires_grad=False)  # (K, i, o)
+        self.bias = torch.nn.Parameter(bias.unsqueeze(1).contiguous(), requires_grad=False)  # (K, 1, o)
+
+    def forward(self, h: torch.Tensor) -> torch.Tensor:
+        return torch.nn.functional.elu(torch.bmm(h, self.weight_t) + self.bias)
+
+
+class FusedMeanAction(torch.nn.Module):
+    """The mean action of K actors (rsl-rl MLPModel: observation normaliser + ELU MLP), as one
+    network of the same function: each member's normalisation (x − μ)/(σ + ε) folded into its
+    first layer, the K first layers stacked into one matrix, the hidden layers run as batched
+    matrix products, the K output layers and the mean as one matrix. A bagged ensemble of refits
+    averages out each member's own fixed points; fused, it costs a handful of graph nodes (ONNX
+    Runtime's per-node overhead, not the arithmetic, sets a small policy's tick)."""
+
+    def __init__(self, actors: list[Any]) -> None:
+        super().__init__()
+        firsts, hidden, lasts = [], [], []
+        for a in actors:
+            layers = list(a.mlp)
+            linear = [m for m in layers if isinstance(m, torch.nn.Linear)]
+            if not all(isinstance(m, torch.nn.ELU) for m in layers if not isinstance(m, torch.nn.Linear)):
+                raise ValueError("FusedMeanAction needs ELU MLP actors")
+            norm = a.obs_normalizer
+            scale = 1.0 / (norm._std.reshape(-1) + norm.eps)
+            w = linear[0].weight * scale
+            firsts.append((w, linear[0].bias - w @ norm._mean.reshape(-1)))
+            hidden.append(linear[1:-1])
+            lasts.append(linear[-1])
+        k = len(actors)
+        self.k = k
+        self.h1 = int(firsts[0][0].shape[0])
+        with torch.no_grad():
+            self.w_in_t = torch.nn.Parameter(torch.cat([w for w, _ in firsts]).T.contiguous(), requires_grad=False)
+            self.b_in = torch.nn.Parameter(torch.cat([b for _, b in firsts]), requires_grad=False)
+            self.hidden = torch.nn.ModuleList(
+                _BatchedLinear(torch.stack([h[j].weight for h in hidden]), torch.stack([h[j].bias for h in hidden]))
+                for j in range(len(hidden[0]))
+            )
+            w_out = torch.cat([m.weight for m in lasts], dim=1) / k  # (A, K·h_last)
+            self.w_out_t = torch.nn.Parameter(w_out.T.contiguous(), requires_grad=False)
+            self.b_out = torch.nn.Parameter(torch.stack([m.bias for m in lasts]).mean(0), requires_grad=False)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        out = torch.zeros(x.shape[0], self.num_actions, dtype=x.dtype)
-        for m in self.members:
-            out = out + m(x)
-        return out / len(self.members)
+        h = torch.nn.functional.elu(x @ self.w_in_t + self.b_in)  # (B, K·h1)
+        h = h.reshape(-1, self.k, self.h1).transpose(0, 1)  # (K, B, h1)
+        for layer in self.hidden:
+            h = layer(h)
+        h = h.transpose(0, 1).reshape(h.shape[1], -1)  # (B, K·h_last)
+        return h @ self.w_out_t + self.b_out
 
 
 def export_policy(actor: Any, sidecar: PolicySidecar, out_dir: Path, stem: str = "policy") -> dict[str, Path]:
     """Write ``stem.pt`` (TorchScript), ``stem.onnx`` and their sidecar ``stem.yaml``; check they agree.
 
     ``actor`` is an rsl-rl MLPModel (observation normaliser + MLP + deterministic output), or a
-    list of them: the files then compute their mean action (``MeanAction``)."""
-    actors = list(actor) if isinstance(actor, list | tuple) else [actor]
-    n_act = len(sidecar.joint_order)
-
-    def one(ms: list[Any]) -> torch.nn.Module:
-        m = ms[0] if len(ms) == 1 else MeanAction(ms, n_act)
-        return m.to("cpu").eval()
-
+    list of them: the files then compute their mean action (``FusedMeanAction``), checked
+    against the members' own exports."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    jit_module = one([a.as_jit() for a in actors])
+    actors = list(actor) if isinstance(actor, list | tuple) else [actor]
+    n_in = int(actors[0].obs_dim)
+    if len(actors) == 1:
+        jit_module: torch.nn.Module = actors[0].as_jit()
+        onnx_module: torch.nn.Module = actors[0].as_onnx()
+    else:
+        jit_module = onnx_module = FusedMeanAction(actors)
+        x = torch.from_numpy(np.random.default_rng(0).normal(size=(16, n_in)).astype(np.float32))
+        with torch.inference_mode():
+            want = torch.stack([a.as_jit().eval()(x) for a in actors]).mean(0)
+            err = float((onnx_module(x) - want).abs().max())
+        if err > 1e-4:
+            raise RuntimeError(f"fused ensemble differs from its members' mean action by {err:.2e}")
+    jit_module = jit_module.to("cpu").eval()
+    onnx_module = onnx_module.to("cpu").eval()
     pt = out_dir / f"{stem}.pt"
     torch.jit.script(jit_module).save(str(pt))
-    onnx_members = [a.as_onnx() for a in actors]
-    first = onnx_members[0]
-    onnx_module = one(onnx_members)
     onnx_path = out_dir / f"{stem}.onnx"
-    torch.onnx.export(onnx_module, first.get_dummy_inputs(), str(onnx_path), export_params=True,
-                      opset_version=18, input_names=first.input_names,
-                      output_names=first.output_names, dynamo=False,
+    torch.onnx.export(onnx_module, (torch.zeros(1, n_in),), str(onnx_path), export_params=True,
+                      opset_version=18, input_names=["obs"], output_names=["actions"], dynamo=False,
                       dynamic_axes={"obs": {0: "batch"}, "actions": {0: "batch"}})  # fmt: skip
     write_sidecar(sidecar, pt.with_suffix(".yaml"))  # one sidecar for both (format from the suffix)
-    _check_agree(pt, onnx_path, first.input_size)
+    _check_agree(pt, onnx_path, n_in)
     return {"torchscript": pt, "onnx": onnx_path}
 
 

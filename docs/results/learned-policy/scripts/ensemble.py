@@ -1,5 +1,5 @@
 """Ship-format ensemble of exported policies (session 24): OUT/policy.{pt,onnx,yaml} compute the mean
-action of the members (pedipush.control.training.export.MeanAction), checked against the members.
+action of the members (pedipush.control.training.export.FusedMeanAction), checked against the members.
 usage: ensemble.py RUN OUT MEMBER.pt...   (RUN: the cpu-small run whose preset the members share)"""
 import sys
 from pathlib import Path
