@@ -2,7 +2,7 @@ import time, numpy as np, sys
 from pedipush.config import load_config
 from cli.bench.control_harness import open_control_sim, run_sweep
 pol = sys.argv[1] if len(sys.argv) > 1 else "learned"
-cfg = load_config(overrides=[f"control.policy={pol}"]) if True else None
+cfg = load_config(overrides=[f"control.policy={pol}"] + sys.argv[2:])  # prof_tick.py [POLICY [a.b=c ...]]
 sim = open_control_sim(cfg, seed=0, nominal=True, trial=0)
 T = {"est": [], "build": [], "act": [], "send": []}
 est_upd = sim.estimator.update
