@@ -16,3 +16,5 @@ python $D/refit_loop.py runs/P2 runs/R9 3 10 $LD $ED runs/ed4a.npz:1 runs/ed4b.n
 python $D/refit_loop.py runs/P2 runs/R10 3 10 $LD $ED runs/ed4a.npz:3 runs/ed4b.npz:3
 python $D/ensemble.py runs/P2 runs/E3 runs/R6/policy.pt runs/R9/policy.pt runs/R10/policy.pt
 # ship: cp runs/E3/policy.onnx configs/policies/pedipulation.onnx (and .pt, .yaml)
+# tried, not shipped (one network distilled from E3: 4 / 100 on the randomised bench):
+# LABELS=runs/E3/policy.pt python $D/refit_loop.py runs/P2 runs/D1 3 10 $LD $ED runs/ed4a.npz:1 runs/ed4b.npz:1

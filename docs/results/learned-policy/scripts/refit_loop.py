@@ -1,5 +1,8 @@
 """Refit on a run's BC data + loop-DAgger data: refit_loop.py RUN OUT LOOP_WEIGHT EPOCHS LOOP.npz[:WEIGHT]...
-(a file's own :WEIGHT, session 23, replaces LOOP_WEIGHT for it)"""
+(a file's own :WEIGHT, session 23, replaces LOOP_WEIGHT for it). With LABELS=POLICY.pt in the
+environment (session 24) the labels are that policy's actions instead of the expert's: a
+distillation of it onto the same inputs."""
+import os
 import sys, time
 from pathlib import Path
 import numpy as np, torch, yaml
@@ -19,6 +22,10 @@ for arg in sys.argv[5:]:
     f, _, fw = arg.partition(":")
     a = np.load(f); x.append(a["x"]); y.append(a["y"]); w.append(a["w"] * (float(fw) if fw else lw)); nl += len(a["x"])
 x, y, w = np.concatenate(x), np.concatenate(y), np.concatenate(w)
+if os.environ.get("LABELS"):
+    net = torch.jit.load(os.environ["LABELS"])
+    with torch.inference_mode():
+        y = np.concatenate([net(torch.from_numpy(x[k : k + 65536])).numpy() for k in range(0, len(x), 65536)])
 print("samples", len(x), "loop", nl, flush=True)
 actor = make_actor(p, x.shape[1], 12)
 actor.load_state_dict(torch.load(run / "bc_actor.pt", weights_only=True))
