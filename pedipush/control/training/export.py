@@ -78,9 +78,9 @@ class FusedMeanAction(torch.nn.Module):
             if not all(isinstance(m, torch.nn.ELU) for m in layers if not isinstance(m, torch.nn.Linear)):
                 raise ValueError("FusedMeanAction needs ELU MLP actors")
             norm = a.obs_normalizer
-            scale = 1.0 / (norm._std.reshape(-1) + norm.eps)
+            scale = 1.0 / (norm.std + norm.eps)
             w = linear[0].weight * scale
-            firsts.append((w, linear[0].bias - w @ norm._mean.reshape(-1)))
+            firsts.append((w, linear[0].bias - w @ norm.mean))
             hidden.append(linear[1:-1])
             lasts.append(linear[-1])
         k = len(actors)

@@ -8,14 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cli.train_cmd import physics_factory
 from hal.fake import default_state
 from pedipush.config import load_config
 from pedipush.control.learned import LearnedPedipulator
 from pedipush.control.observation import ObservationBuilder
 from pedipush.control.settings import LearnedSettings
 from pedipush.control.training.pipeline import STATE_FILE, ship_policy, train_policy
-from pedipush.control.training.presets import PRESETS, EnvPreset
-from sim_backend.training_env import PedipulationTrainingEnv, TrainingEnvSettings
+from pedipush.control.training.presets import PRESETS
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
@@ -23,14 +23,7 @@ pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_tiny_run_exports_loads_and_resumes(tmp_path: Path) -> None:
     cfg = load_config()
 
-    def physics(env: EnvPreset, force: float, seed: int) -> PedipulationTrainingEnv:
-        return PedipulationTrainingEnv(
-            TrainingEnvSettings.from_sim(cfg.sim, num_envs=env.num_envs, foot_force_max_n=force,
-                                         stairs_fraction=env.stairs_fraction,
-                                         on_stairs_fraction=env.on_stairs_fraction,
-                                         on_stairs_front_m=env.on_stairs_front_m),
-            cfg.robot, seed=seed,
-        )  # fmt: skip
+    physics = physics_factory(cfg)  # what train-policy builds
 
     base = PRESETS["cpu-small"]
     preset = base.model_copy(update={
