@@ -325,11 +325,11 @@ class SimRobot(ContextLifecycle):
         """The command after clamping to joint and torque limits (what would be sent)."""
         tau = self.torque_limits()
         return JointCommand(
-            position=np.clip(cmd.position, self.q_lower, self.q_upper),
+            position=np.minimum(np.maximum(cmd.position, self.q_lower), self.q_upper),
             velocity=np.asarray(cmd.velocity),
-            load=np.clip(cmd.load, -tau, tau),
-            kp=np.clip(cmd.kp, 0.0, None),
-            kd=np.clip(cmd.kd, 0.0, None),
+            load=np.minimum(np.maximum(cmd.load, -tau), tau),
+            kp=np.maximum(cmd.kp, 0.0),
+            kd=np.maximum(cmd.kd, 0.0),
             stamp_s=self.world.time_s,
         )
 

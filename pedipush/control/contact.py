@@ -20,6 +20,7 @@ log = logging.getLogger(__name__)
 #: Smallest gravity torque (N·m) the mismatch fit's random walk is scaled by (a joint with no
 #: gravity load would otherwise get an unbounded scale-error walk).
 GRAVITY_REF_NM = 0.5
+_DIAG = np.arange(2)  # index of a 2×2 block's diagonal
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,8 @@ class ResidualContactEstimator:
         self.leg: str | None = None
         self._warned_rate = False
         self.gaps_bridged = 0  # state-stream gaps longer than max_gap_s (not integrated over)
+        nv = rigid.model.nv
+        self._upper = np.triu(np.ones((nv, nv), dtype=bool))  # where crba's output holds M
         self.reset()
 
     def reset(self, leg: str | None = None) -> None:
@@ -135,9 +138,9 @@ class ResidualContactEstimator:
 
     def _momentum(self, q: FloatArray, v: FloatArray, rows: slice) -> FloatArray:
         """The pushing leg's rows of the generalised momentum M(q) q̇."""
-        m = np.asarray(pin.crba(self.rigid.model, self.rigid.data, q))
-        m = np.triu(m) + np.triu(m, 1).T
-        return np.asarray(m[rows] @ v)
+        m = np.asarray(pin.crba(self.rigid.model, self.rigid.data, q))  # its upper triangle is M
+        m_rows = np.where(self._upper[rows], m[rows], m[:, rows].T)
+        return np.asarray(m_rows @ v)
 
     def _bridge_gap(self, q: FloatArray, v: FloatArray, rows: slice) -> FloatArray:
         """Carry the estimate across a stream gap: the residual keeps its value and the filters
@@ -216,7 +219,7 @@ class MismatchModel:
         self.s = settings
         self.theta = np.zeros((3, 2))  # per joint: (gravity scale error, Coulomb friction N·m)
         prior = np.diag([settings.mismatch_gravity_prior**2, settings.mismatch_friction_prior_nm**2])
-        self._prior = prior
+        self._prior_var = np.diag(prior)  # (2,)
         self._noise_var = settings.mismatch_residual_noise_nm**2
         self.cov = np.repeat(prior[None], 3, axis=0)  # (3, 2, 2)
         self._phi: FloatArray | None = None  # filtered regressors (3, 2)
@@ -259,23 +262,25 @@ class MismatchModel:
         if since_lift_s < s.mismatch_settle_s:
             return self.held(res)
         tau = s.mismatch_warmup_tau_s if since_lift_s < s.mismatch_warmup_s else s.mismatch_memory_s
-        # Kalman update of a random-walk parameter; the covariance never exceeds the prior
-        for j in range(3):
-            # random walk sized so the steady-state fit adapts with time constant mismatch_memory_s
-            # (bandwidth² = walk intensity / noise density); the gravity term per unit of |g_j|
-            walk = self._noise_var * dt * dt / tau**2
-            pj = self.cov[j] + np.diag([walk / max(float(x_raw[j, 0]) ** 2, GRAVITY_REF_NM**2), walk])
-            shrink = np.sqrt(np.minimum(1.0, np.diag(self._prior) / np.diag(pj)))
-            pj = shrink[:, None] * pj * shrink[None, :]  # cap the variances at the prior's
-            x = phi[j]
-            var = self._noise_var + x @ pj @ x
-            innovation = res[j] - x @ self.theta[j]
-            self.cov[j] = pj
-            if innovation * innovation > gate * gate * var:
-                continue  # not explained by a mismatch this size: a contact, do not learn it
-            gain = pj @ x / var
-            self.theta[j] += gain * innovation
-            self.cov[j] = pj - np.outer(gain, x @ pj)
+        # Kalman update of a random-walk parameter per joint (the three joints batched); the
+        # covariance never exceeds the prior. The walk is sized so the steady-state fit adapts
+        # with time constant ``tau`` (bandwidth² = walk intensity / noise density); the gravity
+        # term's per unit of |g_j|.
+        walk = self._noise_var * dt * dt / tau**2
+        pj = self.cov.copy()
+        pj[:, 0, 0] += walk / np.maximum(x_raw[:, 0] ** 2, GRAVITY_REF_NM**2)
+        pj[:, 1, 1] += walk
+        shrink = np.sqrt(np.minimum(1.0, self._prior_var / pj[:, _DIAG, _DIAG]))  # (3, 2)
+        pj *= shrink[:, :, None] * shrink[:, None, :]  # cap the variances at the prior's
+        var = self._noise_var + np.einsum("jk,jkl,jl->j", phi, pj, phi)
+        innovation = res - np.einsum("jk,jk->j", phi, self.theta)
+        self.cov = pj
+        learn = innovation * innovation <= gate * gate * var  # else: a contact, do not learn it
+        if learn.any():
+            gain = np.einsum("jkl,jl->jk", pj, phi) / var[:, None]
+            x_p = np.einsum("jk,jkl->jl", phi, pj)
+            self.theta[learn] += (gain * innovation[:, None])[learn]
+            self.cov[learn] = (pj - gain[:, :, None] * x_p[:, None, :])[learn]
         return self.held(res)
 
 

@@ -152,6 +152,9 @@ class PolicyIO:
         self.p2s = sidecar.policy_to_spot()  # spot = policy[p2s]
         self.s2p = np.argsort(self.p2s)  # policy = spot[s2p]
         self.default_spot = np.asarray(sidecar.default_pose, dtype=np.float64)[self.p2s]
+        self._default_policy = self.default_spot[self.s2p]
+        # (term, its scale) in the sidecar's order; the names were validated with the sidecar
+        self._terms = [(t, float(sidecar.observation_scales.get(t, 1.0))) for t in sidecar.observation_terms]
 
     def per_joint(self, v: float | list[float]) -> FloatArray:
         """A scalar or a policy-order list of gains as a Spot-order array."""
@@ -163,24 +166,25 @@ class PolicyIO:
         """The network input: sidecar terms, Spot → policy joint order, scaled and clipped.
 
         ``last_action`` is the previous network output in the policy's order."""
-        sc = self.sidecar
         parts = []
-        for t in sc.observation_terms:
+        for t, scale in self._terms:
             if t == "last_action":
                 v = last_action
             elif t == "joint_pos":
-                v = (obs.joint_pos - self.default_spot)[self.s2p]
+                v = obs.joint_pos[self.s2p] - self._default_policy
             elif t in _JOINT_TERMS:
-                v = obs.term(t)[self.s2p]
+                v = getattr(obs, t)[self.s2p]
             else:
-                v = obs.term(t)
-            parts.append(v * sc.observation_scales.get(t, 1.0))
-        x = np.concatenate(parts)
-        return np.clip(x, -sc.observation_clip, sc.observation_clip)
+                v = getattr(obs, t)
+            parts.append(v * scale if scale != 1.0 else v)
+        x = np.concatenate(parts)  # a new array: clipped in place
+        lim = self.sidecar.observation_clip
+        return np.minimum(np.maximum(x, -lim, out=x), lim, out=x)
 
     def joint_targets(self, action: FloatArray) -> FloatArray:
         """Spot-order position targets of a policy-order action (before joint-limit clamping)."""
-        a = np.clip(action, -self.sidecar.action_clip, self.sidecar.action_clip)
+        lim = self.sidecar.action_clip
+        a = np.minimum(np.maximum(action, -lim), lim)
         return np.asarray(self.default_spot + self.sidecar.action_scale * a[self.p2s])
 
     def action_of_targets(self, q_spot: FloatArray) -> FloatArray:
@@ -245,7 +249,8 @@ class LearnedPedipulator:
             return self._trip(stamp, f"policy output shape {y.shape}, expected ({NUM_JOINTS},)")
         if not np.isfinite(y).all():
             return self._trip(stamp, "non-finite policy output")
-        a = np.clip(y, -self.sidecar.action_clip, self.sidecar.action_clip)
+        lim = self.sidecar.action_clip
+        a = np.minimum(np.maximum(y, -lim, out=y), lim, out=y)  # y is this tick's own array
         self.last_action = a
         q_target = self.limits.clamp_position(self.io.joint_targets(a))
         return JointCommand(

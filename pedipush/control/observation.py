@@ -12,6 +12,7 @@ import numpy.typing as npt
 
 from hal.types import NUM_JOINTS, FloatArray, RobotState, quat_yaw
 from pedipush.control.settings import HeightScanSettings
+from pedipush.world.geometry import rot2
 from pedipush.world.staircase import Staircase
 
 log = logging.getLogger(__name__)
@@ -40,17 +41,25 @@ def flat_terrain(ground_z: float = 0.0) -> TerrainHeight:
 
 
 def staircase_terrain(staircases: Sequence[Staircase], ground_z: float = 0.0) -> TerrainHeight:
-    """Heights of the known staircases' treads (ground elsewhere), from the world model."""
+    """Heights of the known staircases' treads (ground elsewhere), from the world model.
+
+    It runs in every control tick (the height scan), so each staircase's frame is folded into
+    constants once here and a lookup is a 2×2 product and a few element-wise operations."""
+    stairs = []
+    for s in staircases:
+        n_steps = s.total_steps if s.total_steps is not None else s.steps_seen
+        stairs.append(
+            (np.asarray(s.origin[:2], dtype=np.float64), rot2(s.yaw), s.y_center_m, s.width_m / 2,
+             1.0 / s.run_m, float(max(n_steps, 1)), float(s.origin[2]), s.rise_m)
+        )  # fmt: skip
 
     def height(xy: FloatArray) -> FloatArray:
         z = np.full(len(xy), ground_z)
-        pts = np.column_stack([xy, np.zeros(len(xy))])
-        for s in staircases:
-            local = s.to_stair(pts)
-            inside = (local[:, 0] >= 0) & (np.abs(local[:, 1] - s.y_center_m) <= s.width_m / 2)
-            n_steps = s.total_steps if s.total_steps is not None else s.steps_seen
-            idx = np.clip(np.floor(local[:, 0] / s.run_m) + 1, 0, max(n_steps, 1))
-            z = np.where(inside, np.maximum(z, s.origin[2] + idx * s.rise_m), z)
+        for origin, rot, y_center, half_width, per_run, top, z0, rise in stairs:
+            local = (xy - origin) @ rot  # stair-frame x, y
+            inside = (local[:, 0] >= 0) & (np.abs(local[:, 1] - y_center) <= half_width)
+            idx = np.minimum(np.maximum(np.floor(local[:, 0] * per_run) + 1, 0.0), top)
+            z = np.where(inside, np.maximum(z, z0 + idx * rise), z)
         return z
 
     return height
@@ -154,11 +163,10 @@ class ObservationBuilder:
         """body_z − terrain_z − offset at the yaw-aligned grid around the body, clipped."""
         yaw = quat_yaw(state.body.quaternion)
         c, s = math.cos(yaw), math.sin(yaw)
-        g = self._grid
-        xy = np.column_stack([c * g[:, 0] - s * g[:, 1], s * g[:, 0] + c * g[:, 1]])
+        xy = self._grid @ np.array([[c, s], [-s, c]])  # the grid turned by the body's yaw
         xy += state.body.position[:2]
         z = np.asarray(self.terrain(xy), dtype=np.float64)
         if z.shape != (len(xy),):
             raise ValueError(f"terrain returned shape {z.shape}, expected ({len(xy)},)")
         h = state.body.position[2] - z - self.scan.offset_m
-        return np.clip(h, -self.scan.clip_m, self.scan.clip_m)
+        return np.minimum(np.maximum(h, -self.scan.clip_m, out=h), self.scan.clip_m, out=h)

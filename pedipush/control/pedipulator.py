@@ -36,7 +36,7 @@ class JointLimits:
         self.kd = np.array(robot.kd.per_joint())
 
     def clamp_position(self, q: npt.ArrayLike) -> FloatArray:
-        return np.clip(np.asarray(q, dtype=np.float64), self.lower, self.upper)
+        return np.minimum(np.maximum(np.asarray(q, dtype=np.float64), self.lower), self.upper)
 
     def knee_torque_limit(self, knee_q: npt.ArrayLike) -> FloatArray:
         """Knee torque limit (N·m) at knee angles ``knee_q`` (piecewise linear table)."""
