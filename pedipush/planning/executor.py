@@ -323,7 +323,14 @@ class TaskPlanExecutor:
                 self._fail_task_safely(f"no foot path: {e}")
             return
         pose = self._seg.body_pose
-        route = approach_route(self.world.staircase(), self.feedback.body_pose, pose, self.settings.approach_line_m)
+        route = approach_route(
+            self.world.staircase(),
+            self.feedback.body_pose,
+            pose,
+            self.settings.approach_line_m,
+            [o.box for o in self.world.objects()],
+            self.world.ground_z or 0.0,
+        )
         self._walk_route(route, self.settings.walk_timeout_s)
         self._go(
             Phase.ALIGN,

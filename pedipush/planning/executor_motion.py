@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from hal.types import WalkGoal, WalkState, WalkStatus
 from pedipush.planning.executor_ports import ControlFeedback, ControlMode, ControlRequest, FootTrajectory
-from pedipush.world.geometry import SE2, FloatArray
+from pedipush.planning.stance import straight_walk_clear
+from pedipush.world.geometry import SE2, FloatArray, OrientedBox
 from pedipush.world.staircase import Staircase
 
 #: stance changes with a smaller lateral offset than this walk straight (m; the body's
@@ -56,15 +58,29 @@ class WalkRoute:
         return status, None
 
 
-def approach_route(stairs: Staircase | None, pose: SE2 | None, goal: SE2, line_m: float) -> list[SE2]:
+def approach_route(
+    stairs: Staircase | None,
+    pose: SE2 | None,
+    goal: SE2,
+    line_m: float,
+    boxes: Sequence[OrientedBox] = (),
+    ground_z: float = 0.0,
+) -> list[SE2]:
     """Moving between stances near the stairs: back off to the line ``line_m`` in front of the
     first riser, move sideways there, then step in (a straight walk would sweep the body through
-    objects on the lower treads)."""
+    objects on the lower treads). A small sideways change walks straight, unless that walk's
+    body or feet would meet one of ``boxes`` (the objects known now): the step in along the
+    stairs is what the stance was checked for (a foot came down on a can pushed to the side of
+    tread 1 on a 7 cm sideways walk between stances, gen-100-0017)."""
     if stairs is None or pose is None:
         return [goal]
     line = -line_m
     here, there = stairs.to_stair([[pose.x, pose.y, 0.0], [goal.x, goal.y, 0.0]])[:, :2]
-    if abs(here[1] - there[1]) < STRAIGHT_WALK_LATERAL_M or (here[0] <= line and there[0] <= line):
+    if here[0] <= line and there[0] <= line:
+        return [goal]
+    if abs(here[1] - there[1]) < STRAIGHT_WALK_LATERAL_M and straight_walk_clear(
+        boxes, stairs, (pose.x, pose.y, pose.yaw), (goal.x, goal.y, goal.yaw), ground_z
+    ):
         return [goal]
     a, b = stairs.to_odom([[min(here[0], line), here[1], 0.0], [min(there[0], line), there[1], 0.0]])
     route = [SE2(float(p[0]), float(p[1]), stairs.yaw) for p in (a, b)]

@@ -451,20 +451,58 @@ def body_clear_of(
             u = np.array([math.cos(stairs.yaw), math.sin(stairs.yaw)])
             xy = np.array([body.x, body.y]) - back[:, None] * u if len(back) else xy
         ground = 0.0 if ground_z is None else ground_z
-        height, pitch = _on_terrain(stairs, xy, body.yaw, ground)
-        if any(box_iou(mine, b) > 0.0 for mine in _body_boxes(xy, body.yaw, height, pitch) for b in boxes):
+        if not _bodies_clear(boxes, stairs, xy, body.yaw, ground):
             return False
         feet = standing_feet(body, stairs)
         if any(b.contains(feet, FOOT_RADIUS_M + FOOT_OBJECT_CLEARANCE_M).any() for b in boxes):
             return False
-        if len(xy) < 2:
-            return True
-        # on the walk in, the walker puts each foot on its foothold at every pose of the way
-        walked = footholds(stairs, _feet_flat(xy[1:], body.yaw).reshape(-1, 2), body.yaw, ground)
-        walked[:, 2] += FOOT_RADIUS_M
-        return not any(b.contains(walked, WALK_FOOT_CLEARANCE_M).any() for b in boxes)
+        return _walked_feet_clear(boxes, stairs, xy[1:], body.yaw, ground)
 
     return free
+
+
+def _bodies_clear(
+    boxes: Sequence[OrientedBox], stairs: Staircase | None, xy: FloatArray, yaw: float, ground_z: float
+) -> bool:
+    """No body standing at (x, y) (B, 2) heading ``yaw`` (where the walker holds it) touches a box."""
+    height, pitch = _on_terrain(stairs, xy, yaw, ground_z)
+    return not any(box_iou(mine, b) > 0.0 for mine in _body_boxes(xy, yaw, height, pitch) for b in boxes)
+
+
+def _walked_feet_clear(
+    boxes: Sequence[OrientedBox], stairs: Staircase | None, xy: FloatArray, yaw: float, ground_z: float
+) -> bool:
+    """No foot comes down on a box (WALK_FOOT_CLEARANCE_M) at the bodies (B, 2) of a walk: the
+    walker puts each foot on its foothold at every pose of the way."""
+    if len(xy) == 0:
+        return True
+    walked = footholds(stairs, _feet_flat(xy, yaw).reshape(-1, 2), yaw, ground_z)
+    walked[:, 2] += FOOT_RADIUS_M
+    return not any(b.contains(walked, WALK_FOOT_CLEARANCE_M).any() for b in boxes)
+
+
+def straight_walk_clear(
+    boxes: Sequence[OrientedBox],
+    stairs: Staircase | None,
+    start: tuple[float, float, float],
+    goal: tuple[float, float, float],
+    ground_z: float = 0.0,
+) -> bool:
+    """Whether a straight walk from ``start`` to ``goal`` ((x, y, yaw), odom) keeps the body and
+    every foot clear of ``boxes`` as :func:`body_clear_of` checks a walk in (poses every
+    STEP_IN_SAMPLE_M after the start; the goal is the stance, checked when it was chosen)."""
+    (x0, y0, a0), (x1, y1, a1) = start, goal
+    n = max(1, math.ceil(math.hypot(x1 - x0, y1 - y0) / STEP_IN_SAMPLE_M))
+    turn = math.atan2(math.sin(a1 - a0), math.cos(a1 - a0))
+    for k in range(1, n + 1):
+        f = k / n
+        xy = np.array([[x0 + f * (x1 - x0), y0 + f * (y1 - y0)]])
+        yaw = a0 + f * turn
+        if not _bodies_clear(boxes, stairs, xy, yaw, ground_z):
+            return False
+        if not _walked_feet_clear(boxes, stairs, xy, yaw, ground_z):
+            return False
+    return True
 
 
 def preferred_leg(direction: PushDirection) -> str:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pedipush.config import load_scene
+from pedipush.planning.executor_motion import approach_route
 from pedipush.planning.foot_path_worlds import straight_primitive, world_from_scene
 from pedipush.planning.legs import (
     SHANK,
@@ -24,6 +25,7 @@ from pedipush.planning.legs import (
 from pedipush.planning.settings import PlanningConfig
 from pedipush.planning.settings_executor import ExecutorSettings
 from pedipush.planning.stance import (
+    FOOT_RADIUS_M,
     HIP_X,
     body_clear_of,
     foothold,
@@ -33,8 +35,10 @@ from pedipush.planning.stance import (
     shank_margin,
     stance_pose,
     standing_feet,
+    straight_walk_clear,
 )
 from pedipush.world import OrientedBox, PushDirection, Staircase
+from pedipush.world.geometry import SE2
 
 CFG = PlanningConfig(stance_on_terrain=True)
 
@@ -186,3 +190,27 @@ def test_the_stance_model_caps_the_body_pitch_as_the_walker_does() -> None:
     from sim_backend.locomotion import MAX_PITCH_RAD
 
     assert STANCE_MAX_PITCH_RAD == MAX_PITCH_RAD
+
+
+def test_a_small_sideways_stance_change_walks_straight_only_when_that_walk_is_clear() -> None:
+    """gen-100-0017 (development seeds): after a can was pushed to the right side of tread 1, the
+    next stance was 7 cm further left and 18 cm further up; the straight walk there (a small
+    sideways change) brought the fr foot down on the can, and the walker refused it. The route
+    now walks straight only when that walk keeps the body and feet clear of the known objects;
+    otherwise it backs off to the approach line, moves sideways and steps in (what the stance
+    was checked for)."""
+    s = steep()
+    x0 = float(s.origin[0])
+    line = ExecutorSettings().approach_line_m
+    here, there = SE2(x0 - 0.3, -0.08, 0.0), SE2(x0 + 0.1, 0.0, 0.0)
+    assert approach_route(s, here, there, line) == [there]  # nothing known in the way
+    # a low can under the fr foot halfway along the walk (not where it stands at either end)
+    fr_halfway = standing_feet(BodyPose((here.x + there.x) / 2, (here.y + there.y) / 2, 0.0, 0.8), s)[1]
+    can = OrientedBox(fr_halfway - [0.0, 0.0, FOOT_RADIUS_M - 0.04], np.array([0.06, 0.06, 0.08]), 0.0)
+    assert body_clear_of([can], s)(BodyPose(there.x, there.y, 0.0, 0.8))
+    assert not straight_walk_clear([can], s, (here.x, here.y, 0.0), (there.x, there.y, 0.0))
+    route = approach_route(s, here, there, line, [can])
+    assert len(route) == 3 and route[-1] == there
+    assert all(float(s.to_stair([[p.x, p.y, 0.0]])[0, 0]) == pytest.approx(-line) for p in route[:2])
+    far = OrientedBox(np.array([x0 + 0.15, 0.4, s.rise_m + 0.04]), np.array([0.1, 0.1, 0.08]), 0.0)
+    assert approach_route(s, here, there, line, [far]) == [there]  # a can off the walk's way
