@@ -48,6 +48,8 @@ MIN_TREAD_POINTS_FOR_DEPTH = 5
 LANDING_PCT = 98.0
 LANDING_PAST_EDGE_M = 0.1
 LANDING_NOISE_SIGMAS = 2.5
+#: an open edge measured more than this inside the known staircase's (the prior's) is a cut view (m)
+EDGE_NARROWING_TOL_M = 0.06
 #: walls run on past the seen steps by this many treads when no landing was seen
 WALL_STEPS_PAST_SEEN = 6
 #: a point this far in front of a riser belongs to the tread above it for the wall base (m)
@@ -220,6 +222,25 @@ def measure_sides(
             (wall_v is not None) if in_view else None,
             float(np.median(list(seen_edges.values()))) if in_view else math.nan,
         )
+    pw = prior.width_m if prior is not None and not math.isnan(prior.width_m) else math.nan
+    v_pc = math.nan if prior is None else float(-prior.origin[0] * s + prior.origin[1] * c)  # its centre line
+    if not math.isnan(pw):
+        for side in (+1, -1):
+            if sides[side].wall or not edges[side]:
+                continue
+            # a staircase does not narrow: an open edge measured inside the known one is a view
+            # cut short (the field of view's side crosses the treads close up, an object on a tread
+            # hides the tread behind it); fused, such frames took a 1.05 m staircase down to
+            # 0.6 m and its centre line 23 cm sideways (development seeds, gen-100-0017)
+            known = v_pc + side * pw / 2
+            kept = {i: e for i, e in edges[side].items() if side * (known - e) <= EDGE_NARROWING_TOL_M}
+            if len(kept) < len(edges[side]):
+                log.debug("sides: side %+d edges %s inside the known %.3f: cut views", side, edges[side], known)
+            edges[side] = kept
+            if not kept:
+                sides[side] = SideObservation(False, None, math.nan)
+            else:
+                sides[side] = SideObservation(True, False, float(np.median(list(kept.values()))))
     log.debug("sides: raw %s edges %s", {i: (round(r[1], 3), round(r[2], 3)) for i, r in raw.items()}, edges)
     both = [i for i in raw if i in edges[+1] and i in edges[-1]]
     if both:
@@ -229,11 +250,12 @@ def measure_sides(
         sig["width"] = max(float(np.std(widths)), MIN_WIDTH_SIGMA_M)
     else:
         width = math.nan
-        pw = prior.width_m if prior is not None and not math.isnan(prior.width_m) else math.nan
         if edges[+1] and not math.isnan(pw):
             vc = float(np.median(list(edges[+1].values()))) - pw / 2
         elif edges[-1] and not math.isnan(pw):
             vc = float(np.median(list(edges[-1].values()))) + pw / 2
+        elif not math.isnan(pw):
+            vc = v_pc  # neither edge measured: the known centre line
         else:
             vc = float(np.median([0.5 * (r[1] + r[2]) for r in raw.values()]))
         sig["width"] = SIGMA_DEFAULT["width"]
