@@ -9,6 +9,7 @@ from synthetic_stairs import staircase
 
 from pedipush.perception.clutter import _split_at_height_step
 from pedipush.perception.settings import PerceptionConfig
+from pedipush.perception.stairs.measurement import StairMeasurement
 from pedipush.perception.stairs.risers import Riser, one_per_index
 from pedipush.perception.stairs.sides import _extent, _top_step, measure_sides
 
@@ -80,3 +81,49 @@ def test_noisy_far_tread_is_not_a_landing() -> None:
     vl, zl = np.concatenate([v, v]), np.concatenate([z, z])
     pl = np.column_stack([landing, vl, zl])
     assert _top_step(pl, landing, vl, zl, h, (-0.5, 0.5), n, run, pose, CFG) == n
+
+
+def _treads(v_lo: float, v_hi: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Points on treads 1-3 (u0 = 1.0, run 0.3, rise 0.17, yaw 0) between laterals v_lo and v_hi."""
+    parts = [
+        np.column_stack(
+            [
+                rng.uniform(1.0 + (i - 1) * 0.3 + 0.04, 1.0 + i * 0.3 - 0.04, 600),
+                rng.uniform(v_lo, v_hi, 600),
+                np.full(600, i * 0.17),
+            ]
+        )
+        for i in (1, 2, 3)
+    ]
+    pts = np.vstack(parts)
+    return pts, np.tile([0.0, 0.0, 1.0], (len(pts), 1))
+
+
+def _measure(pts: np.ndarray, nrm: np.ndarray, prior: StairMeasurement | None) -> StairMeasurement:
+    m = measure_sides(
+        pts, nrm, pts[:, 0], pts[:, 1], pts[:, 2], 0.0, 0.0, 0.17, 0.3, 0.3, 1.0, {}, [], 3, None, CFG, prior, {}
+    )
+    assert m is not None
+    return m
+
+
+def test_an_open_edge_inside_the_known_staircase_is_a_cut_view_not_an_edge() -> None:
+    """gen-100-0017 (development seeds): close up, the camera's field of view crosses the treads
+    diagonally and an object hides the tread behind it; the treads' visible ends were taken for
+    the staircase's edge, and fused frame by frame a 1.05 m staircase narrowed to 0.6 m and its
+    centre line moved 23 cm. A 1.0 m staircase (laterals ±0.5) known from earlier frames, seen
+    cut at +0.1: the cut side is unseen (no width, no wall vote) and the centre line stays on
+    the known one, placed from the edge that was seen. Without the prior the same view measures
+    0.6 m; an edge 3 cm inside the known one is still measured."""
+    rng = np.random.default_rng(0)
+    full = _measure(*_treads(-0.5, 0.5, rng), None)
+    assert math.isclose(full.width_m, 1.0, abs_tol=0.02)
+    cut_pts, cut_nrm = _treads(-0.5, 0.1, rng)
+    assert math.isclose(_measure(cut_pts, cut_nrm, None).width_m, 0.6, abs_tol=0.02)  # the cut, taken as an edge
+    m = _measure(cut_pts, cut_nrm, full)
+    assert math.isnan(m.width_m)
+    assert not m.left.in_view and m.left.wall is None
+    assert m.right.in_view
+    assert abs(float(m.origin[1]) - float(full.origin[1])) < 0.02  # the centre line stays
+    near = _measure(*_treads(-0.5, 0.47, rng), full)
+    assert math.isclose(near.width_m, 0.97, abs_tol=0.02)
