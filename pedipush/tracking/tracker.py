@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import math
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -30,7 +31,7 @@ from pedipush.world import (
     TrackedObject,
     WorldModel,
 )
-from pedipush.world.geometry import SE2, FloatArray, rot2
+from pedipush.world.geometry import SE2, FloatArray, rot2, wrap_angle
 
 log = logging.getLogger(__name__)
 
@@ -68,6 +69,12 @@ GROWTH_TOL_M = 0.05
 #: ... and such a view is cut to that footprint, or the box, plus this (m): less than the reach of
 #: a neighbour pressed against it
 GROWN_CUT_MARGIN_M = 0.02
+#: a box resting on a tread ends at most this far (m) past the riser behind it (the stairs'
+#: estimate's error); boxes turned more than RISER_MAX_TURN_RAD off the stairs are left as they are
+RISER_TOL_M = 0.02
+RISER_MAX_TURN_RAD = 0.35
+#: what stays of a box cut at its riser, at least (m along the stairs)
+RISER_MIN_DEPTH_M = 0.05
 #: the excess of a grown view is a detection of its own when it is this wide at least, across and
 #: along (m; objects are ≥ 12 cm): else a sliver, dropped
 MIN_PART_SIZE_M = 0.08
@@ -161,6 +168,43 @@ def _rect(box: OrientedBox, stairs: Staircase | None) -> FloatArray:
     if stairs is not None:
         fp = stairs.to_stair(np.column_stack([fp, np.zeros(4)]))[:, :2]
     return np.array([fp[:, 0].min(), fp[:, 1].min(), fp[:, 0].max(), fp[:, 1].max()])
+
+
+def riser_bounded(box: OrientedBox, stairs: Staircase | None) -> OrientedBox:
+    """``box`` cut at the riser behind the tread it rests on (stair-frame x = k·run for tread k,
+    0 for the ground in front of the stairs), its front kept: an object on a tread cannot reach
+    into the next step, so what its box holds past that riser is the riser, the tread above or
+    something on it, joined to its cluster or its merged cloud (an open crate on tread 3 was
+    tracked 0.36 m deep for its 0.23 m, 10 cm into step 4, and no stance for its push was left;
+    development seeds, gen-100-0012). Left as it is: a box on the top landing or beside the
+    treads, one turned across the stairs, one wholly past the riser (on the wrong tread)."""
+    if stairs is None:
+        return box
+    k = round((box.bottom_z - float(stairs.origin[2])) / stairs.rise_m)
+    last = stairs.total_steps if stairs.total_steps is not None else stairs.steps_seen
+    if k < 0 or k >= last:
+        return box
+    centre = stairs.to_stair(box.center[None, :])[0]
+    if abs(centre[1] - stairs.y_center_m) > stairs.width_m / 2:
+        return box
+    excess = float(_rect(box, stairs)[2]) - k * stairs.run_m
+    turn = wrap_angle(box.yaw - stairs.yaw)
+    ax = 0 if abs(math.cos(turn)) >= abs(math.sin(turn)) else 1  # the box axis nearest the stairs' x
+    along = abs(math.cos(turn)) if ax == 0 else abs(math.sin(turn))
+    if excess <= RISER_TOL_M or along < math.cos(RISER_MAX_TURN_RAD):
+        return box
+    cut = (excess - RISER_TOL_M) / along
+    if box.size[ax] - cut < RISER_MIN_DEPTH_M:
+        return box
+    axis = (
+        np.array([math.cos(box.yaw), math.sin(box.yaw), 0.0])
+        if ax == 0
+        else np.array([-math.sin(box.yaw), math.cos(box.yaw), 0.0])
+    )
+    up_stairs = 1.0 if axis[:2] @ np.array([math.cos(stairs.yaw), math.sin(stairs.yaw)]) > 0 else -1.0
+    size = box.size.copy()
+    size[ax] -= cut
+    return OrientedBox(box.center - up_stairs * axis * cut / 2, size, box.yaw)
 
 
 def _cover(inner: FloatArray, outer: FloatArray) -> float:
@@ -607,6 +651,20 @@ class Tracker:
         )
         return bounded, cloud[keep] if int(keep.sum()) >= MIN_BOUNDED_POINTS else cloud
 
+    def _riser_cut(self, box: OrientedBox, cloud: FloatArray) -> tuple[OrientedBox, FloatArray]:
+        """:func:`riser_bounded`, shedding the model points past the cut."""
+        bounded = riser_bounded(box, self._stairs())
+        if bounded is box:
+            return box, cloud
+        keep = bounded.contains(cloud, margin_m=GROWN_CUT_MARGIN_M) if len(cloud) else np.zeros(0, dtype=bool)
+        log.info(
+            "box %s reached past the riser behind its tread: cut to %s, %d model points shed",
+            np.round(box.size, 2).tolist(),
+            np.round(bounded.size, 2).tolist(),
+            int((~keep).sum()),
+        )
+        return bounded, cloud[keep] if int(keep.sum()) >= MIN_BOUNDED_POINTS else cloud
+
     def _visual_update(
         self, obj: TrackedObject, t: _Track, target: OrientedBox, det: Detection, how: str, stamp_s: float, rep: _Report
     ) -> None:
@@ -641,6 +699,8 @@ class Tracker:
                 rep.matched.append((obj.id, "partial"))
                 return
             box = det.box
+        box, cloud = self._riser_cut(box, merge.cloud)
+        merge = replace(merge, cloud=cloud)
         extra = dict(obj.extra, icp_fitness=merge.fitness, icp_rmse_m=merge.rmse_m)
         if t.pending is not None:
             err = float(np.linalg.norm(box.center - t.pending.box().center))
@@ -781,10 +841,10 @@ class Tracker:
         step = None
         if s is not None:
             step = s.tread_index_at(float(s.to_stair(det.box.center)[0, 0]))
-        cloud = voxel_cap(det.points, self.cfg.cloud_voxel_m, self.cfg.cloud_max_points)
+        box, cloud = self._riser_cut(det.box, voxel_cap(det.points, self.cfg.cloud_voxel_m, self.cfg.cloud_max_points))
         mov = Movability.STATIC if det.static else Movability.POTENTIALLY_MOVABLE
         obj = self.world.add_object(
-            det.box,
+            box,
             cloud,
             stamp_s,
             mov,
