@@ -395,8 +395,10 @@ FOOT_OBJECT_CLEARANCE_M = 0.02
 BODY_PIECES = 3
 #: the walk into a stance is checked every this far (m) back along the stairs
 STEP_IN_SAMPLE_M = 0.05
-#: the walker refuses a foot whose centre comes down on an object: on the walk in, every foot
-#: centre keeps this far (m) from every object box (about the boxes' error)
+#: the walker refuses a foot that comes down on an object or touches one: on the walk in, every
+#: foot sphere keeps this far (m) from every object box (about the boxes' error). Until session 25
+#: the foot's centre kept it, so a sphere 2-3.6 cm off a box's side passed, and a can's side stopped
+#: the fl foot on the step in (development seeds, gen-100-0059: the can's box within 7 mm)
 WALK_FOOT_CLEARANCE_M = 0.02
 
 
@@ -429,7 +431,7 @@ def body_clear_of(
     approach line, where stance changes move sideways: the body's nose sweeps over the lower
     treads, and met a 0.29 m can on tread 1 on the way to a stance that cleared it); no
     foot of the four stands in or on one (:func:`standing_feet`, FOOT_OBJECT_CLEARANCE_M clear),
-    nor comes down on one on that walk in (WALK_FOOT_CLEARANCE_M clear: a low box pushed along
+    nor comes down on or touches one on that walk in (WALK_FOOT_CLEARANCE_M clear: a low box pushed along
     tread 1 lay in the front feet's way to the next object's stance, gen-100-0050);
     and with ``stairs`` the legs keep WALL_CLEARANCE_M from the staircase's walls."""
     size = np.array(BODY_SIZE_M) + 2 * BODY_CLEARANCE_M
@@ -472,13 +474,13 @@ def _bodies_clear(
 def _walked_feet_clear(
     boxes: Sequence[OrientedBox], stairs: Staircase | None, xy: FloatArray, yaw: float, ground_z: float
 ) -> bool:
-    """No foot comes down on a box (WALK_FOOT_CLEARANCE_M) at the bodies (B, 2) of a walk: the
-    walker puts each foot on its foothold at every pose of the way."""
+    """No foot sphere comes within WALK_FOOT_CLEARANCE_M of a box at the bodies (B, 2) of a walk:
+    the walker puts each foot on its foothold at every pose of the way."""
     if len(xy) == 0:
         return True
     walked = footholds(stairs, _feet_flat(xy, yaw).reshape(-1, 2), yaw, ground_z)
     walked[:, 2] += FOOT_RADIUS_M
-    return not any(b.contains(walked, WALK_FOOT_CLEARANCE_M).any() for b in boxes)
+    return not any(b.contains(walked, FOOT_RADIUS_M + WALK_FOOT_CLEARANCE_M).any() for b in boxes)
 
 
 def straight_walk_clear(

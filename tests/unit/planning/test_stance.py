@@ -180,7 +180,10 @@ def test_a_stance_whose_walk_in_puts_a_foot_on_an_object_is_not_free() -> None:
     under_fl = low_can(float(standing_feet(stance, s)[0, 1]))
     assert body_clear_of([under_fl], s)(stance)  # at the stance itself every foot is clear of it
     assert not body_clear_of([under_fl], s, step_in_from_m=line)(stance)
-    assert body_clear_of([low_can(0.30)], s, step_in_from_m=line)(stance)
+    # clear of the fl foot sphere by 4.8 cm (at 0.30, 1.8 cm: clear of its centre before session 25,
+    # within the walk-in clearance of the sphere now)
+    assert body_clear_of([low_can(0.33)], s, step_in_from_m=line)(stance)
+    assert not body_clear_of([low_can(0.30)], s, step_in_from_m=line)(stance)
 
 
 def test_the_stance_model_caps_the_body_pitch_as_the_walker_does() -> None:
