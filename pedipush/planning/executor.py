@@ -223,9 +223,21 @@ class TaskPlanExecutor:
         self.request = ControlRequest(ControlMode.TRIPOD, self._seg.leg, traj.at(self._elapsed))
         return bool(self._elapsed >= traj.duration_s)
 
-    def _walk(self, x: float, y: float, yaw: float, timeout_s: float) -> None:
-        """Ask the control task to walk (it owns every command to the robot)."""
-        self._walk_route([SE2(x, y, yaw)], timeout_s)
+    def _walk_to(self, pose: SE2, timeout_s: float) -> None:
+        """Walk to ``pose`` by :func:`approach_route` (near the stairs: back off, sideways, step in,
+        unless a straight walk is clear of the known objects). Every walk between stances and to a
+        re-observation pose goes this way: a straight walk back from a push stance to a
+        re-observation pose swept the fl foot into a can on tread 1 (development seeds,
+        gen-100-0059)."""
+        route = approach_route(
+            self.world.staircase(),
+            self.feedback.body_pose,
+            pose,
+            self.settings.approach_line_m,
+            [o.box for o in self.world.objects()],
+            self.world.ground_z or 0.0,
+        )
+        self._walk_route(route, timeout_s)
 
     def _walk_route(self, route: list[SE2], timeout_s: float) -> None:
         """Walk through ``route`` (each leg a straight SE2 walk of the robot's own locomotion)."""
@@ -323,15 +335,7 @@ class TaskPlanExecutor:
                 self._fail_task_safely(f"no foot path: {e}")
             return
         pose = self._seg.body_pose
-        route = approach_route(
-            self.world.staircase(),
-            self.feedback.body_pose,
-            pose,
-            self.settings.approach_line_m,
-            [o.box for o in self.world.objects()],
-            self.world.ground_z or 0.0,
-        )
-        self._walk_route(route, self.settings.walk_timeout_s)
+        self._walk_to(pose, self.settings.walk_timeout_s)
         self._go(
             Phase.ALIGN,
             f"leg {self._seg.leg}, segment {self._seg.push_from_m:.2f}→"
@@ -704,7 +708,7 @@ class TaskPlanExecutor:
             )
             if pose is not None:
                 self._reobserved = True
-                self._walk(pose.x, pose.y, pose.yaw, self.settings.walk_timeout_s)
+                self._walk_to(pose, self.settings.walk_timeout_s)
                 self._go(Phase.REOBSERVE, f"no visual update; moving to re-observe from ({pose.x:.2f}, {pose.y:.2f})")
             elif obj.status is ObjectStatus.LOST:
                 # the leg and body hide the object right after a push; it is lost only if the
