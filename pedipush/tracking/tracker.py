@@ -174,10 +174,10 @@ def riser_bounded(box: OrientedBox, stairs: Staircase | None) -> OrientedBox:
     """``box`` cut at the riser behind the tread it rests on (stair-frame x = k·run for tread k,
     0 for the ground in front of the stairs), its front kept: an object on a tread cannot reach
     into the next step, so what its box holds past that riser is the riser, the tread above or
-    something on it, joined to its cluster or its merged cloud (an open crate on tread 3 was
-    tracked 0.36 m deep for its 0.23 m, 10 cm into step 4, and no stance for its push was left;
-    development seeds, gen-100-0012). Left as it is: a box on the top landing or beside the
-    treads, one turned across the stairs, one wholly past the riser (on the wrong tread)."""
+    something on it, joined to its cluster or its merged cloud. Left as it is: a box on the top
+    landing or beside the treads, one turned across the stairs, one wholly past the riser (on the
+    wrong tread). On 60 development layouts it changed 7 trials' trajectories and no outcome
+    (docs/results/dev-s25)."""
     if stairs is None:
         return box
     k = round((box.bottom_z - float(stairs.origin[2])) / stairs.rise_m)
@@ -205,6 +205,13 @@ def riser_bounded(box: OrientedBox, stairs: Staircase | None) -> OrientedBox:
     size = box.size.copy()
     size[ax] -= cut
     return OrientedBox(box.center - up_stairs * axis * cut / 2, size, box.yaw)
+
+
+def _shed(bounded: OrientedBox, cloud: FloatArray) -> FloatArray:
+    """The model points within GROWN_CUT_MARGIN_M of a cut box (all of them when fewer than
+    MIN_BOUNDED_POINTS would stay)."""
+    keep = bounded.contains(cloud, margin_m=GROWN_CUT_MARGIN_M) if len(cloud) else np.zeros(0, dtype=bool)
+    return cloud[keep] if int(keep.sum()) >= MIN_BOUNDED_POINTS else cloud
 
 
 def _cover(inner: FloatArray, outer: FloatArray) -> float:
@@ -640,30 +647,30 @@ class Tracker:
             size[ax] = cap[ax]
         xy = rot @ mid
         bounded = OrientedBox(np.array([xy[0], xy[1], box.center[2]]), size, box.yaw)
-        keep = bounded.contains(cloud, margin_m=GROWN_CUT_MARGIN_M) if len(cloud) else np.zeros(0, dtype=bool)
+        kept = _shed(bounded, cloud)
         log.debug(
             "model box %s past its footprint %s: cut to %s around the view %s, %d merged points shed",
             np.round(box.size[:2], 2).tolist(),
             np.round(t.footprint_m, 2).tolist(),
             np.round(size[:2], 2).tolist(),
             np.round(view.size[:2], 2).tolist(),
-            int((~keep).sum()),
+            len(cloud) - len(kept),
         )
-        return bounded, cloud[keep] if int(keep.sum()) >= MIN_BOUNDED_POINTS else cloud
+        return bounded, kept
 
     def _riser_cut(self, box: OrientedBox, cloud: FloatArray) -> tuple[OrientedBox, FloatArray]:
         """:func:`riser_bounded`, shedding the model points past the cut."""
         bounded = riser_bounded(box, self._stairs())
         if bounded is box:
             return box, cloud
-        keep = bounded.contains(cloud, margin_m=GROWN_CUT_MARGIN_M) if len(cloud) else np.zeros(0, dtype=bool)
+        kept = _shed(bounded, cloud)
         log.info(
             "box %s reached past the riser behind its tread: cut to %s, %d model points shed",
             np.round(box.size, 2).tolist(),
             np.round(bounded.size, 2).tolist(),
-            int((~keep).sum()),
+            len(cloud) - len(kept),
         )
-        return bounded, cloud[keep] if int(keep.sum()) >= MIN_BOUNDED_POINTS else cloud
+        return bounded, kept
 
     def _visual_update(
         self, obj: TrackedObject, t: _Track, target: OrientedBox, det: Detection, how: str, stamp_s: float, rep: _Report
