@@ -198,7 +198,7 @@ def test_the_stance_model_caps_the_body_pitch_as_the_walker_does() -> None:
 def test_a_small_sideways_stance_change_walks_straight_only_when_that_walk_is_clear() -> None:
     """gen-100-0017 (development seeds): after a can was pushed to the right side of tread 1, the
     next stance was 7 cm further left and 18 cm further up; the straight walk there (a small
-    sideways change) brought the fr foot down on the can, and the walker refused it. The route
+    sideways change) brought a foot down on the can, and the walker refused it. The route
     now walks straight only when that walk keeps the body and feet clear of the known objects;
     otherwise it backs off to the approach line, moves sideways and steps in (what the stance
     was checked for)."""
