@@ -149,6 +149,14 @@ def _fragment(det: OrientedBox, tracked: OrientedBox) -> bool:
     return float(det.size[0] * det.size[1]) < FRAGMENT_AREA * float(tracked.size[0] * tracked.size[1])
 
 
+def _within(det: OrientedBox, tracked: OrientedBox, stairs: Staircase | None) -> bool:
+    """The footprint of ``det`` no longer than ``tracked``'s (plus GROWTH_TOL_M) along and across
+    the stairs, and at least MERGED_COVER of it inside ``tracked``'s: a part of the object."""
+    d, m = _rect(det, stairs), _rect(tracked, stairs)
+    fits = d[2] - d[0] <= m[2] - m[0] + GROWTH_TOL_M and d[3] - d[1] <= m[3] - m[1] + GROWTH_TOL_M
+    return fits and _cover(d, m) >= MERGED_COVER
+
+
 #: a detection holding at least this share of the footprints of two or more tracked objects is
 #: their clusters merged into one (objects a few cm apart: DBSCAN bridges the gap)
 MERGED_COVER = 0.6
@@ -281,6 +289,8 @@ class _Track:
     depth_m: float | None = None  # deepest view (stair x) that saw the top face, not a completed guess
     pushed: bool = False
     footprint_m: FloatArray | None = None  # model box (along, lateral) when the first push began
+    #: largest footprint (along, lateral) a whole, measured view showed before any push
+    view_footprint_m: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -366,6 +376,7 @@ class Tracker:
         self.camera = camera
         self._trace = primitives
         self._sensor_xyz: FloatArray | None = None
+        self._sensor_pose: FloatArray | None = None
         self.predictor = make_predictor(self.cfg.predictor, self.cfg.foot_contact_offset_m)
         self._tracks: dict[int, _Track] = {}
         self.prediction_errors: dict[int, list[float]] = {}
@@ -450,7 +461,8 @@ class Tracker:
     ) -> TrackingReport:
         """Associate this cycle's detections, merge matches, create new objects, age misses."""
         rep = _Report()
-        self._sensor_xyz = None if sensor_pose is None else np.asarray(sensor_pose, dtype=np.float64)[:3, 3]
+        self._sensor_pose = None if sensor_pose is None else np.asarray(sensor_pose, dtype=np.float64)
+        self._sensor_xyz = None if self._sensor_pose is None else self._sensor_pose[:3, 3]
         objs = list(self.world.objects())  # off_staircase ones too: they absorb their clusters
         tracks = [self._track(o) for o in objs]
         for t in tracks:
@@ -621,15 +633,19 @@ class Tracker:
     def _footprint_bounded(
         self, t: _Track, box: OrientedBox, view: OrientedBox, cloud: FloatArray
     ) -> tuple[OrientedBox, FloatArray]:
-        """A pushed object's model box (a union of its views and its merged cloud) longer (along
-        or across) than the footprint it had when its first push began plus GROWTH_TOL_M is cut
-        to that length on that axis: the window that holds this view, nearest the union's
-        middle (a view longer than it keeps its front, towards the robot). The merged points
-        outside are shed: misregistered views smear the merged cloud, and a union keeps every
-        smear for good."""
-        if t.footprint_m is None:
+        """A model box (a union of its views and its merged cloud) longer (along or across) than
+        its reference footprint plus GROWTH_TOL_M is cut to that length on that axis: the window
+        that holds this view, nearest the union's middle (a view longer than it keeps its front,
+        towards the robot). The merged points outside are shed: misregistered views smear the
+        merged cloud, and a union keeps every smear for good. The reference of a pushed object is
+        its model's footprint when its first push began; before any push, the largest footprint a
+        whole, measured view showed (:meth:`_note_footprint`): views of a hollow frame's far bars
+        alone, registered onto its near bars, grew its model from 0.29 to 0.56 m along the stairs
+        while it stood still (development seeds, gen-100-0025)."""
+        ref = t.footprint_m if t.pushed else t.view_footprint_m
+        if ref is None:
             return box, cloud
-        cap = t.footprint_m + GROWTH_TOL_M
+        cap = ref + GROWTH_TOL_M
         if not (box.size[:2] > cap).any():
             return box, cloud
         rot = rot2(box.yaw)
@@ -651,7 +667,7 @@ class Tracker:
         log.debug(
             "model box %s past its footprint %s: cut to %s around the view %s, %d merged points shed",
             np.round(box.size[:2], 2).tolist(),
-            np.round(t.footprint_m, 2).tolist(),
+            np.round(ref, 2).tolist(),
             np.round(size[:2], 2).tolist(),
             np.round(view.size[:2], 2).tolist(),
             len(cloud) - len(kept),
@@ -680,7 +696,10 @@ class Tracker:
             rep.matched.append((obj.id, "during_push"))
             return
         view = det.box
+        whole = self._in_whole_view(target) and self._in_whole_view(view)
         det = self._depth_bounded(t, self._height_bounded(obj, t, det), target)
+        if whole:
+            self._note_footprint(t, det)
         seed = target.center - obj.box.center
         merge = merge_cloud(obj.cloud, det.points, seed, self.cfg)
         if merge.accepted:
@@ -693,9 +712,15 @@ class Tracker:
             merge = replace(merge, cloud=cloud)
         else:
             rep.rejected.append(obj.id)
-            if t.pending is None and _fragment(det.box, obj.box):
-                # a sliver ICP cannot place (at the image border, half hidden by a leg) says the
-                # object is there but not where its faces are: the model stays as it was
+            if t.pending is None and (
+                _fragment(det.box, obj.box) or not whole or _within(det.box, obj.box, self._stairs())
+            ):
+                # a sliver ICP cannot place, a view the image's border or the camera's near range
+                # cuts, or one that fits inside the model (part of a face hidden by the raised
+                # leg) says the object is there but not where its faces are: the model stays as it
+                # was. Close up, a box's top leaves the image and the tread nose hides its bottom,
+                # and the leg hides part of its face: such views shrank a 0.28 m box to
+                # 0.13 × 0.13 m before its push (development seeds, gen-100-0028)
                 log.debug(
                     "object %d: partial view %s of %s kept out of its model",
                     obj.id,
@@ -789,6 +814,26 @@ class Tracker:
         )
         return replace(det, box=box, points=pts)
 
+    def _in_whole_view(self, box: OrientedBox) -> bool:
+        """All of ``box`` inside this frame's camera view (field of view and range); True without a
+        camera model or a frame pose."""
+        if self.camera is None or self._sensor_pose is None:
+            return True
+        return self.camera.box_visible(box, self._sensor_pose, whole=True)
+
+    def _note_footprint(self, t: _Track, det: Detection) -> None:
+        """Before any push, a view of the whole object that measured its footprint (its top seen,
+        its depth not a completed guess) raises the largest footprint such views showed: the bound
+        :meth:`_footprint_bounded` keeps the model within."""
+        s = self._stairs()
+        if t.pushed or s is None or len(det.points) == 0:
+            return
+        shown, top_seen = seen_depth(det.points, s)
+        if not top_seen or float(det.box.size[0]) > shown + COMPLETED_DEPTH_TOL_M:
+            return
+        fp = np.array(det.box.size[:2], dtype=np.float64)
+        t.view_footprint_m = fp if t.view_footprint_m is None else np.maximum(t.view_footprint_m, fp)
+
     def _depth_bounded(self, t: _Track, det: Detection, model: OrientedBox | None = None) -> Detection:
         """A view whose top the camera could not see has a guessed depth (perception completes it
         up to the lateral size); once a view that saw the top showed how deep the object is, the
@@ -864,6 +909,8 @@ class Tracker:
         t = self._track(obj)
         t.height_m = float(det.box.size[2])
         self._depth_bounded(t, det)  # a first view that saw the top sets the depth
+        if self._in_whole_view(det.box):
+            self._note_footprint(t, det)
         rep.created.append(obj.id)
 
     def _missed(
