@@ -639,9 +639,10 @@ class Tracker:
         towards the robot). The merged points outside are shed: misregistered views smear the
         merged cloud, and a union keeps every smear for good. The reference of a pushed object is
         its model's footprint when its first push began; before any push, the largest footprint a
-        whole, measured view showed (:meth:`_note_footprint`): views of a hollow frame's far bars
-        alone, registered onto its near bars, grew its model from 0.29 to 0.56 m along the stairs
-        while it stood still (development seeds, gen-100-0025)."""
+        whole, measured view showed (:meth:`_note_footprint`; a view's own box is bounded by the
+        perception's wall, tread and leg filters, its union with the merged cloud is not): views
+        of a hollow frame's far bars alone, registered onto its near bars, grew its model from
+        0.29 to 0.56 m along the stairs while it stood still (development seeds, gen-100-0025)."""
         ref = t.footprint_m if t.pushed else t.view_footprint_m
         if ref is None:
             return box, cloud
