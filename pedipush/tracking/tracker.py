@@ -150,11 +150,13 @@ def _fragment(det: OrientedBox, tracked: OrientedBox) -> bool:
 
 
 def _within(det: OrientedBox, tracked: OrientedBox, stairs: Staircase | None) -> bool:
-    """The footprint of ``det`` no longer than ``tracked``'s (plus GROWTH_TOL_M) along and across
-    the stairs, and at least MERGED_COVER of it inside ``tracked``'s: a part of the object."""
+    """``det`` no longer than ``tracked`` (plus GROWTH_TOL_M) along and across the stairs, its top
+    no higher (plus HEIGHT_GROWTH_TOL_M), and at least MERGED_COVER of its footprint inside
+    ``tracked``'s: a part of the object."""
     d, m = _rect(det, stairs), _rect(tracked, stairs)
     fits = d[2] - d[0] <= m[2] - m[0] + GROWTH_TOL_M and d[3] - d[1] <= m[3] - m[1] + GROWTH_TOL_M
-    return fits and _cover(d, m) >= MERGED_COVER
+    lower = det.top_z <= tracked.top_z + HEIGHT_GROWTH_TOL_M
+    return fits and lower and _cover(d, m) >= MERGED_COVER
 
 
 #: a detection holding at least this share of the footprints of two or more tracked objects is
@@ -702,7 +704,7 @@ class Tracker:
         if whole:
             self._note_footprint(t, det)
         seed = target.center - obj.box.center
-        merge = merge_cloud(obj.cloud, det.points, seed, self.cfg)
+        merge = merge_cloud(obj.cloud, det.points, seed, self.cfg, self._in_view())
         if merge.accepted:
             # the merged cloud adds faces seen before; perception's box of this view may be
             # completed beyond its points (a face-only view): keep both extents
@@ -814,6 +816,13 @@ class Tracker:
             len(keep) - len(pts),
         )
         return replace(det, box=box, points=pts)
+
+    def _in_view(self) -> Callable[[FloatArray], npt.NDArray[np.bool_]] | None:
+        """Which odom points this frame's camera view holds (None without a camera model or pose)."""
+        camera, pose = self.camera, self._sensor_pose
+        if camera is None or pose is None:
+            return None
+        return lambda points: camera.in_view(points, pose)
 
     def _in_whole_view(self, box: OrientedBox) -> bool:
         """All of ``box`` inside this frame's camera view (field of view and range); True without a

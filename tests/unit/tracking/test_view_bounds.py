@@ -55,8 +55,8 @@ def test_a_view_of_part_of_an_unpushed_object_does_not_replace_its_model(monkeyp
     model keeps its size. A view that ICP rejects beside the model still replaces it."""
     real = tracker_mod.merge_cloud
 
-    def reject(model, new, seed, cfg):  # type: ignore[no-untyped-def]
-        r = real(model, new, seed, cfg)
+    def reject(model, new, seed, cfg, in_view=None):  # type: ignore[no-untyped-def]
+        r = real(model, new, seed, cfg, in_view)
         return replace(r, accepted=False, cloud=np.asarray(new))
 
     w = world()
@@ -77,3 +77,28 @@ def test_a_view_of_part_of_an_unpushed_object_does_not_replace_its_model(monkeyp
     moved = detect(box_at(0.12), pose, seed=11)
     tr.update([moved], 2.0, pose)
     assert np.allclose(w.get(obj.id).box.center, moved.box.center, atol=0.01)
+
+
+def test_a_view_whose_image_cuts_the_object_keeps_the_model_past_the_border() -> None:
+    """gen-100-0024: as the robot came closer, a 0.28 m can's top left the image; each view
+    replaced the model's points near its own (cut) top edge, and over 45 frames the model shrank
+    to 0.08 m tall. Only what the camera could see is replaced: here the image's border cuts the
+    can lower in every frame, and the model keeps its top throughout."""
+    w = world()
+    tr = Tracker(w, TrackingConfig(), CAMERA)
+    box = box_at(0.0, size=np.array([0.12, 0.12, 0.4]))
+    far = sensor_pose()
+    for k in range(4):
+        tr.update([detect(box, far, seed=k)], 0.1 * k, far)
+    (obj,) = w.objects()
+    top = obj.box.top_z
+    cut, tops = 0, []
+    for k, x in enumerate(np.arange(0.62, 0.72, 0.0025)):  # closer and closer
+        pose = sensor_pose(float(x))
+        pts = detect(box, pose, n=4000, seed=10 + k).points
+        seen = pts[CAMERA.in_view(pts, pose)]
+        cut += float(seen[:, 2].max()) < top - 0.03
+        tr.update([_view(seen)], 1.0 + 0.1 * k, pose)
+        tops.append(w.get(obj.id).box.top_z)
+    assert cut >= 20
+    assert np.abs(np.array(tops) - top).max() < 0.01, np.round(np.array(tops) - top, 3)
