@@ -94,6 +94,8 @@ def _locked(fn: F) -> F:
 
 #: a detection whose footprint is below this share of the tracked box's is a partial view
 FRAGMENT_AREA = 0.5
+#: ... and a fragment under this share of the object's height is a sliver
+SLIVER_HEIGHT = 0.5
 #: an unmatched detection with this share of its footprint inside a tracked object's is a piece
 #: of that object, never a new one (development seeds, gen-100-0011: a frame's second cluster,
 #: 0.63 of the frame's footprint and half inside it, became a phantom that took the push's way)
@@ -147,6 +149,12 @@ def _overlap_pairs(
 
 def _fragment(det: OrientedBox, tracked: OrientedBox) -> bool:
     return float(det.size[0] * det.size[1]) < FRAGMENT_AREA * float(tracked.size[0] * tracked.size[1])
+
+
+def _sliver(det: OrientedBox, tracked: OrientedBox) -> bool:
+    """A view with under FRAGMENT_AREA of ``tracked``'s footprint and under SLIVER_HEIGHT of its
+    height: a piece too small to place the object by."""
+    return _fragment(det, tracked) and float(det.size[2]) < SLIVER_HEIGHT * float(tracked.size[2])
 
 
 def _within(det: OrientedBox, tracked: OrientedBox, stairs: Staircase | None) -> bool:
@@ -715,15 +723,19 @@ class Tracker:
             merge = replace(merge, cloud=cloud)
         else:
             rep.rejected.append(obj.id)
-            if t.pending is None and (
-                _fragment(det.box, obj.box) or not whole or _within(det.box, obj.box, self._stairs())
+            pushed_sliver = t.pending is not None and _sliver(det.box, target)
+            if pushed_sliver or (
+                t.pending is None
+                and (_fragment(det.box, obj.box) or not whole or _within(det.box, obj.box, self._stairs()))
             ):
                 # a sliver ICP cannot place, a view the image's border or the camera's near range
                 # cuts, or one that fits inside the model (part of a face hidden by the raised
                 # leg) says the object is there but not where its faces are: the model stays as it
                 # was. Close up, a box's top leaves the image and the tread nose hides its bottom,
                 # and the leg hides part of its face: such views shrank a 0.28 m box to
-                # 0.13 × 0.13 m before its push (development seeds, gen-100-0028)
+                # 0.13 × 0.13 m before its push (development seeds, gen-100-0028). After a push, a
+                # sliver cannot say where the object went: a 2 cm strip at a wall's foot replaced a
+                # pushed frame's model (gen-100-0005), and the prediction stands until a real view
                 log.debug(
                     "object %d: partial view %s of %s kept out of its model",
                     obj.id,
