@@ -357,7 +357,8 @@ class Tracker:
        objects never interpenetrate), and unmatched clusters beside the view a pushed object
        matched join that view (PIECE_GAP_M, PIECE_UNION_MAX_M: a frame's bars seen apart).
     3. Match → ICP merge seeded by the predicted displacement (rejected ICP: the cloud restarts
-       from the new view and the box is the detection's), box refit in the stair frame,
+       from the new view and the box is the detection's, unless the view is only a part of the
+       object: then the model, or a pending prediction, stays), box refit in the stair frame,
        filter update, status ``visible`` (``off_staircase`` when the box sits past an open
        edge), prediction error recorded. Unmatched cluster → new object.
     4. Unmatched object: not counted while a push is on it. Target out of view (camera model
@@ -735,7 +736,7 @@ class Tracker:
                 # and the leg hides part of its face: such views shrank a 0.28 m box to
                 # 0.13 × 0.13 m before its push (development seeds, gen-100-0028). After a push, a
                 # sliver cannot say where the object went: a 2 cm strip at a wall's foot replaced a
-                # pushed frame's model (gen-100-0005), and the prediction stands until a real view
+                # pushed frame's model (gen-100-0005): the prediction stands until a view confirms it
                 log.debug(
                     "object %d: partial view %s of %s kept out of its model",
                     obj.id,
