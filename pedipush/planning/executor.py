@@ -55,22 +55,6 @@ APPROACH_CAUGHT_TICKS = 2
 #: a primitive whose first box lies within this of the object's box was computed from where the
 #: object is now (m; one perception voxel)
 FRESH_PRIMITIVE_M = 0.02
-#: an object this far or farther off its task primitive's line (across the push, m) gets the
-#: line moved onto it before a segment is planned
-OFF_LINE_M = 0.01
-
-
-def primitive_through(prim: MovablePrimitive, center: FloatArray) -> MovablePrimitive:
-    """``prim`` moved across its direction (horizontally) so that its line passes through the
-    object centre ``center``; the distance along it (a task's progress) is unchanged. ``prim``
-    itself when it is within OFF_LINE_M."""
-    u = np.asarray(prim.direction_vec, dtype=np.float64)
-    off = np.asarray(center, dtype=np.float64) - prim.path[0].center
-    off[2] = 0.0
-    off -= float(off @ u) * u / float(u @ u)
-    if float(np.linalg.norm(off)) < OFF_LINE_M:
-        return prim
-    return replace(prim, start=prim.start + off, path=tuple(b.translated(off) for b in prim.path))
 
 
 class TaskPlanExecutor:
@@ -329,10 +313,6 @@ class TaskPlanExecutor:
 
     def _on_plan_segment(self) -> None:
         assert self._rec is not None and self._prim is not None
-        # a push deflects an object the foot meets off its centre: a can slid 8 cm up its tread
-        # in its first push, and three retries on the task's first line met only its front edge
-        # (partial push, 0.29 of 0.38 m; development seeds, gen-100-0045)
-        self._prim = primitive_through(self._prim, self._newest_center())
         pushed = max(0.0, self._progress_m())
         try:
             self._seg = self.planner.plan_segment(

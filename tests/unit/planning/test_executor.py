@@ -298,47 +298,6 @@ def test_partial_push_retries_then_clears() -> None:
     assert any("partial push" in t.reason for t in ex.transitions)
 
 
-class DeflectingTracker(ScriptedTracker):
-    """The first push's visual update finds the box ``dx`` farther up its tread than the push
-    line (a push that met it off its centre deflected it)."""
-
-    def __init__(self, world: WorldModel, push_fraction: list[float], dx: float) -> None:
-        super().__init__(world, push_fraction)
-        self.dx = dx
-
-    def see(self) -> None:
-        moved = [o.id for o in self.world.objects() if o.predicted_box is not None]
-        super().see()
-        if self.pushes == 1 and self.dx:
-            for oid in moved:
-                self.world.update_object(oid, "visual_update", box=self.world.get(oid).box.translated([self.dx, 0, 0]))
-            self.dx = 0.0
-
-
-def test_a_retry_pushes_on_the_line_through_where_the_object_is_now() -> None:
-    """gen-100-0045: a can slid 8 cm up its tread in its first push; the retries planned on the
-    task's first line met only its front edge. The retry's primitive passes through the box's
-    new centre, and its progress along the push is the same."""
-    w, _oid = world_with_box(0.05)
-    tr = DeflectingTracker(w, [0.4, 1.0], dx=0.08)
-    seen: list[MovablePrimitive] = []
-    planner = Planner()
-    plan = planner.plan_segment
-
-    def record(world, object_id, primitive, *a, **k):  # type: ignore[no-untyped-def]
-        seen.append(primitive)
-        return plan(world, object_id, primitive, *a, **k)
-
-    planner.plan_segment = record  # type: ignore[method-assign]
-    ex, _ = make(w, tr, planner)
-    run(ex, tr)
-    assert ex.records[0].outcome is TaskOutcome.CLEARED and ex.records[0].retries == 1
-    first, retry = seen[0], seen[1]
-    assert math.isclose(float(retry.path[0].center[0] - first.path[0].center[0]), 0.08, abs_tol=1e-9)
-    assert np.allclose(retry.path[0].center[1:], first.path[0].center[1:])  # along the push: as it was
-    assert math.isclose(float(retry.start[0] - first.start[0]), 0.08, abs_tol=1e-9)
-
-
 def test_retries_are_bounded() -> None:
     w, _oid = world_with_box(0.05)
     tr = ScriptedTracker(w, [0.0])
