@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,11 +73,7 @@ def voxel_cap(points: FloatArray, voxel_m: float, max_points: int) -> FloatArray
 
 
 def merge_cloud(
-    model: npt.ArrayLike,
-    new_points: npt.ArrayLike,
-    seed_translation: npt.ArrayLike,
-    cfg: TrackingConfig,
-    in_view: Callable[[FloatArray], npt.NDArray[np.bool_]] | None = None,
+    model: npt.ArrayLike, new_points: npt.ArrayLike, seed_translation: npt.ArrayLike, cfg: TrackingConfig
 ) -> MergeResult:
     """Register ``new_points`` against the object's ``model`` cloud moved by the seed.
 
@@ -89,11 +84,7 @@ def merge_cloud(
     the new view; the merged cloud is the new points plus the moved model's points that lie
     where the new view saw nothing (observed regions are replaced, not stacked: stacking
     lets small registration errors thicken the cloud and inflate the box over many updates),
-    voxel-capped. ``in_view`` (points → mask) limits the replaced region to what the camera could
-    see in this frame: a model point past the image's border is unobserved, however near a new
-    point it lies. Without it, a can whose top left the image as the robot came closer lost its
-    top to every view's new top edge, and its model shrank from 0.24 to 0.08 m tall (development
-    seeds, gen-100-0024).
+    voxel-capped.
     """
     model_arr = np.asarray(model, dtype=np.float64)
     new_arr = np.asarray(new_points, dtype=np.float64)
@@ -137,10 +128,7 @@ def merge_cloud(
         cfg.icp_min_constraint,
     )
     moved = (model_arr + seed) @ model_to_new[:3, :3].T + model_to_new[:3, 3]
-    replaced = near_voxels(moved, new_arr, cfg.cloud_replace_m)
-    if in_view is not None and replaced.any():
-        replaced[replaced] = in_view(moved[replaced])
-    kept = moved[~replaced]
+    kept = moved[~near_voxels(moved, new_arr, cfg.cloud_replace_m)]
     merged = voxel_cap(np.vstack([kept, new_arr]), cfg.cloud_voxel_m, cfg.cloud_max_points)
     correction = model_to_new[:3, :3] @ centroid + model_to_new[:3, 3] - centroid
     return MergeResult(merged, True, fitness, rmse, correction)

@@ -94,8 +94,6 @@ def _locked(fn: F) -> F:
 
 #: a detection whose footprint is below this share of the tracked box's is a partial view
 FRAGMENT_AREA = 0.5
-#: ... and a fragment under this share of the object's height is a sliver
-SLIVER_HEIGHT = 0.5
 #: an unmatched detection with this share of its footprint inside a tracked object's is a piece
 #: of that object, never a new one (development seeds, gen-100-0011: a frame's second cluster,
 #: 0.63 of the frame's footprint and half inside it, became a phantom that took the push's way)
@@ -149,22 +147,6 @@ def _overlap_pairs(
 
 def _fragment(det: OrientedBox, tracked: OrientedBox) -> bool:
     return float(det.size[0] * det.size[1]) < FRAGMENT_AREA * float(tracked.size[0] * tracked.size[1])
-
-
-def _sliver(det: OrientedBox, tracked: OrientedBox) -> bool:
-    """A view with under FRAGMENT_AREA of ``tracked``'s footprint and under SLIVER_HEIGHT of its
-    height: a piece too small to place the object by."""
-    return _fragment(det, tracked) and float(det.size[2]) < SLIVER_HEIGHT * float(tracked.size[2])
-
-
-def _within(det: OrientedBox, tracked: OrientedBox, stairs: Staircase | None) -> bool:
-    """``det`` no longer than ``tracked`` (plus GROWTH_TOL_M) along and across the stairs, its top
-    no higher (plus HEIGHT_GROWTH_TOL_M), and at least MERGED_COVER of its footprint inside
-    ``tracked``'s: a part of the object."""
-    d, m = _rect(det, stairs), _rect(tracked, stairs)
-    fits = d[2] - d[0] <= m[2] - m[0] + GROWTH_TOL_M and d[3] - d[1] <= m[3] - m[1] + GROWTH_TOL_M
-    lower = det.top_z <= tracked.top_z + HEIGHT_GROWTH_TOL_M
-    return fits and lower and _cover(d, m) >= MERGED_COVER
 
 
 #: a detection holding at least this share of the footprints of two or more tracked objects is
@@ -299,8 +281,6 @@ class _Track:
     depth_m: float | None = None  # deepest view (stair x) that saw the top face, not a completed guess
     pushed: bool = False
     footprint_m: FloatArray | None = None  # model box (along, lateral) when the first push began
-    #: largest footprint (along, lateral) a whole, measured view showed before any push
-    view_footprint_m: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -357,8 +337,7 @@ class Tracker:
        objects never interpenetrate), and unmatched clusters beside the view a pushed object
        matched join that view (PIECE_GAP_M, PIECE_UNION_MAX_M: a frame's bars seen apart).
     3. Match → ICP merge seeded by the predicted displacement (rejected ICP: the cloud restarts
-       from the new view and the box is the detection's, unless the view is only a part of the
-       object: then the model, or a pending prediction, stays), box refit in the stair frame,
+       from the new view and the box is the detection's), box refit in the stair frame,
        filter update, status ``visible`` (``off_staircase`` when the box sits past an open
        edge), prediction error recorded. Unmatched cluster → new object.
     4. Unmatched object: not counted while a push is on it. Target out of view (camera model
@@ -387,7 +366,6 @@ class Tracker:
         self.camera = camera
         self._trace = primitives
         self._sensor_xyz: FloatArray | None = None
-        self._sensor_pose: FloatArray | None = None
         self.predictor = make_predictor(self.cfg.predictor, self.cfg.foot_contact_offset_m)
         self._tracks: dict[int, _Track] = {}
         self.prediction_errors: dict[int, list[float]] = {}
@@ -472,8 +450,7 @@ class Tracker:
     ) -> TrackingReport:
         """Associate this cycle's detections, merge matches, create new objects, age misses."""
         rep = _Report()
-        self._sensor_pose = None if sensor_pose is None else np.asarray(sensor_pose, dtype=np.float64)
-        self._sensor_xyz = None if self._sensor_pose is None else self._sensor_pose[:3, 3]
+        self._sensor_xyz = None if sensor_pose is None else np.asarray(sensor_pose, dtype=np.float64)[:3, 3]
         objs = list(self.world.objects())  # off_staircase ones too: they absorb their clusters
         tracks = [self._track(o) for o in objs]
         for t in tracks:
@@ -644,20 +621,15 @@ class Tracker:
     def _footprint_bounded(
         self, t: _Track, box: OrientedBox, view: OrientedBox, cloud: FloatArray
     ) -> tuple[OrientedBox, FloatArray]:
-        """A model box (a union of its views and its merged cloud) longer (along or across) than
-        its reference footprint plus GROWTH_TOL_M is cut to that length on that axis: the window
-        that holds this view, nearest the union's middle (a view longer than it keeps its front,
-        towards the robot). The merged points outside are shed: misregistered views smear the
-        merged cloud, and a union keeps every smear for good. The reference of a pushed object is
-        its model's footprint when its first push began; before any push, the largest footprint a
-        whole, measured view showed (:meth:`_note_footprint`; a view's own box is bounded by the
-        perception's wall, tread and leg filters, its union with the merged cloud is not): views
-        of a hollow frame's far bars alone, registered onto its near bars, grew its model from
-        0.29 to 0.56 m along the stairs while it stood still (development seeds, gen-100-0025)."""
-        ref = t.footprint_m if t.pushed else t.view_footprint_m
-        if ref is None:
+        """A pushed object's model box (a union of its views and its merged cloud) longer (along
+        or across) than the footprint it had when its first push began plus GROWTH_TOL_M is cut
+        to that length on that axis: the window that holds this view, nearest the union's
+        middle (a view longer than it keeps its front, towards the robot). The merged points
+        outside are shed: misregistered views smear the merged cloud, and a union keeps every
+        smear for good."""
+        if t.footprint_m is None:
             return box, cloud
-        cap = ref + GROWTH_TOL_M
+        cap = t.footprint_m + GROWTH_TOL_M
         if not (box.size[:2] > cap).any():
             return box, cloud
         rot = rot2(box.yaw)
@@ -679,7 +651,7 @@ class Tracker:
         log.debug(
             "model box %s past its footprint %s: cut to %s around the view %s, %d merged points shed",
             np.round(box.size[:2], 2).tolist(),
-            np.round(ref, 2).tolist(),
+            np.round(t.footprint_m, 2).tolist(),
             np.round(size[:2], 2).tolist(),
             np.round(view.size[:2], 2).tolist(),
             len(cloud) - len(kept),
@@ -708,12 +680,9 @@ class Tracker:
             rep.matched.append((obj.id, "during_push"))
             return
         view = det.box
-        whole = self._in_whole_view(target) and self._in_whole_view(view)
         det = self._depth_bounded(t, self._height_bounded(obj, t, det), target)
-        if whole:
-            self._note_footprint(t, det)
         seed = target.center - obj.box.center
-        merge = merge_cloud(obj.cloud, det.points, seed, self.cfg, self._in_view())
+        merge = merge_cloud(obj.cloud, det.points, seed, self.cfg)
         if merge.accepted:
             # the merged cloud adds faces seen before; perception's box of this view may be
             # completed beyond its points (a face-only view): keep both extents
@@ -724,19 +693,9 @@ class Tracker:
             merge = replace(merge, cloud=cloud)
         else:
             rep.rejected.append(obj.id)
-            pushed_sliver = t.pending is not None and _sliver(det.box, target)
-            if pushed_sliver or (
-                t.pending is None
-                and (_fragment(det.box, obj.box) or not whole or _within(det.box, obj.box, self._stairs()))
-            ):
-                # a sliver ICP cannot place, a view the image's border or the camera's near range
-                # cuts, or one that fits inside the model (part of a face hidden by the raised
-                # leg) says the object is there but not where its faces are: the model stays as it
-                # was. Close up, a box's top leaves the image and the tread nose hides its bottom,
-                # and the leg hides part of its face: such views shrank a 0.28 m box to
-                # 0.13 × 0.13 m before its push (development seeds, gen-100-0028). After a push, a
-                # sliver cannot say where the object went: a 2 cm strip at a wall's foot replaced a
-                # pushed frame's model (gen-100-0005): the prediction stands until a view confirms it
+            if t.pending is None and _fragment(det.box, obj.box):
+                # a sliver ICP cannot place (at the image border, half hidden by a leg) says the
+                # object is there but not where its faces are: the model stays as it was
                 log.debug(
                     "object %d: partial view %s of %s kept out of its model",
                     obj.id,
@@ -830,33 +789,6 @@ class Tracker:
         )
         return replace(det, box=box, points=pts)
 
-    def _in_view(self) -> Callable[[FloatArray], npt.NDArray[np.bool_]] | None:
-        """Which odom points this frame's camera view holds (None without a camera model or pose)."""
-        camera, pose = self.camera, self._sensor_pose
-        if camera is None or pose is None:
-            return None
-        return lambda points: camera.in_view(points, pose)
-
-    def _in_whole_view(self, box: OrientedBox) -> bool:
-        """All of ``box`` inside this frame's camera view (field of view and range); True without a
-        camera model or a frame pose."""
-        if self.camera is None or self._sensor_pose is None:
-            return True
-        return self.camera.box_visible(box, self._sensor_pose, whole=True)
-
-    def _note_footprint(self, t: _Track, det: Detection) -> None:
-        """Before any push, a view of the whole object that measured its footprint (its top seen,
-        its depth not a completed guess) raises the largest footprint such views showed: the bound
-        :meth:`_footprint_bounded` keeps the model within."""
-        s = self._stairs()
-        if t.pushed or s is None or len(det.points) == 0:
-            return
-        shown, top_seen = seen_depth(det.points, s)
-        if not top_seen or float(det.box.size[0]) > shown + COMPLETED_DEPTH_TOL_M:
-            return
-        fp = np.array(det.box.size[:2], dtype=np.float64)
-        t.view_footprint_m = fp if t.view_footprint_m is None else np.maximum(t.view_footprint_m, fp)
-
     def _depth_bounded(self, t: _Track, det: Detection, model: OrientedBox | None = None) -> Detection:
         """A view whose top the camera could not see has a guessed depth (perception completes it
         up to the lateral size); once a view that saw the top showed how deep the object is, the
@@ -932,8 +864,6 @@ class Tracker:
         t = self._track(obj)
         t.height_m = float(det.box.size[2])
         self._depth_bounded(t, det)  # a first view that saw the top sets the depth
-        if self._in_whole_view(det.box):
-            self._note_footprint(t, det)
         rep.created.append(obj.id)
 
     def _missed(

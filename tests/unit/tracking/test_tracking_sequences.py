@@ -367,28 +367,3 @@ def test_a_pushed_object_found_8_cm_past_its_prediction_is_not_cut_into_a_phanto
     tr.update([detect(slid, pose, seed=7)], 1.0, pose)
     assert len(w.objects()) == 1
     assert np.linalg.norm(w.get(oid).box.center[:2] - slid.center[:2]) < 0.03
-
-
-def test_a_sliver_after_a_push_does_not_replace_the_pushed_model() -> None:
-    """gen-100-0005: after a frame's push, a 2 cm strip of points at a wall's foot, 9 cm tall,
-    was matched to the frame and replaced its 0.24 × 0.45 m model, and the next push planned
-    from it ran into the wall's phantom. A view under half the footprint and half the height of
-    the prediction cannot say where the object went: the prediction stands (the push is not
-    confirmed); the whole view then confirms it."""
-    w = world()
-    tr = Tracker(w, TrackingConfig(), CAMERA)
-    pose = sensor_pose()
-    oid, moved = _pushed(w, tr, pose, box_at(0.0), 0.2)
-    predicted = w.get(oid).predicted_box
-    assert predicted is not None
-    rng = np.random.default_rng(7)  # a 2 cm strip, 7 cm tall, inside the footprint: no face of it
-    strip = moved.center + np.array([0.02, 0.0, -0.065]) + rng.uniform(-1, 1, (300, 3)) * [0.01, 0.08, 0.035]
-    view = Detection(stair_aligned_box(strip, STAIRS)[0], strip)
-    assert view.box.size[2] < 0.5 * predicted.size[2]
-    rep = tr.update([view], 2.0, pose)
-    assert (oid, "partial") in rep.matched
-    obj = w.get(oid)
-    assert obj.predicted_box is not None and np.allclose(obj.predicted_box.center, predicted.center)
-    tr.update([detect(moved, pose, seed=8)], 2.1, pose)
-    obj = w.get(oid)
-    assert obj.predicted_box is None and np.linalg.norm(obj.box.center - moved.center) < 0.02
